@@ -1,0 +1,5 @@
+"""The paper's six scenarios as PettingZoo parallel environments, by id."""
+
+from sb3_mqf.envs.registry import ENV_IDS, make_env
+
+__all__ = ["ENV_IDS", "make_env"]
