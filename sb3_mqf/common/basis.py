@@ -1,0 +1,105 @@
+"""Bases over a box of actions, the second half of a Q-functional.
+
+A Q-functional writes ``Q(s, a) = sum_k c_k(s) phi_k(a)``: the network predicts
+the coefficients ``c(s)`` once per state and any number of actions are then
+evaluated with one matrix product against their basis values ``phi(a)``.
+
+All bases work on actions already rescaled to ``[-1, 1]^d`` (the policies do the
+rescaling, as SB3 does for its actors). The index set is every multi-index
+``k in N^d`` with total degree ``sum(k) <= rank``: ``C(rank + d, d)`` terms; the
+Fourier basis has a cosine and a sine per index, twice as many.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import torch as th
+from torch import nn
+
+BASIS_NAMES = ("polynomial", "legendre", "fourier")
+
+
+def multi_indices(action_dim: int, rank: int) -> th.Tensor:
+    """All multi-indices of total degree ``<= rank`` in ``action_dim`` dimensions.
+
+    Ordered by total degree, then lexicographically, so that the constant term
+    comes first and the first ``d + 1`` terms are the affine ones.
+
+    :param action_dim: number of action dimensions ``d``
+    :param rank: maximal total degree
+    :return: integer tensor of shape ``[C(rank + d, d), d]``
+    """
+    indices = [k for k in itertools.product(range(rank + 1), repeat=action_dim) if sum(k) <= rank]
+    indices.sort(key=lambda k: (sum(k), tuple(-x for x in k)))
+    return th.tensor(indices, dtype=th.long).reshape(-1, action_dim)
+
+
+def _legendre_table(actions: th.Tensor, rank: int) -> th.Tensor:
+    """``P_n(a)`` for ``n = 0..rank`` by Bonnet's recursion; shape ``[..., d, rank + 1]``."""
+    table = [th.ones_like(actions), actions]
+    for n in range(1, rank):
+        table.append(((2 * n + 1) * actions * table[n] - n * table[n - 1]) / (n + 1))
+    return th.stack(table[: rank + 1], dim=-1)
+
+
+class ActionBasis(nn.Module):
+    """Basis functions ``phi_k`` over ``[-1, 1]^d``, evaluated for a batch of actions.
+
+    :param action_dim: number of action dimensions ``d``
+    :param rank: maximal total degree of the index set (>= 1)
+    :param basis: ``"polynomial"`` (monomials), ``"legendre"`` (products of Legendre
+        polynomials, orthogonal on the box) or ``"fourier"`` (cosines and sines of
+        ``pi * (k . a) / 2``, the box having width 2)
+    :param scale_by_norm: divide term ``k`` by ``||k||^2`` (``||0|| := 1``), which damps
+        high orders as the reference implementation of Q-functionals does
+    """
+
+    def __init__(self, action_dim: int, rank: int, basis: str = "polynomial", scale_by_norm: bool = False):
+        super().__init__()
+        if basis not in BASIS_NAMES:
+            raise ValueError(f"Unknown basis {basis!r}: valid bases are {', '.join(BASIS_NAMES)}")
+        if not isinstance(rank, int) or rank < 1:
+            raise ValueError(f"rank must be an integer >= 1, got {rank!r}")
+        if not isinstance(action_dim, int) or action_dim < 1:
+            raise ValueError(f"action_dim must be an integer >= 1, got {action_dim!r}")
+        self.action_dim = action_dim
+        self.rank = rank
+        self.basis = basis
+        self.scale_by_norm = scale_by_norm
+        indices = multi_indices(action_dim, rank)
+        self.register_buffer("indices", indices, persistent=False)
+        squared_norms = (indices**2).sum(dim=1).float().clamp(min=1.0)
+        scale = 1.0 / squared_norms if scale_by_norm else th.ones(len(indices))
+        if basis == "fourier":
+            scale = th.cat([scale, scale])
+        self.register_buffer("scale", scale, persistent=False)
+
+    @property
+    def n_terms(self) -> int:
+        """Number of basis functions (coefficients a network must predict)."""
+        n = math.comb(self.rank + self.action_dim, self.action_dim)
+        return 2 * n if self.basis == "fourier" else n
+
+    def forward(self, actions: th.Tensor) -> th.Tensor:
+        """Basis values of ``actions`` (shape ``[..., d]``, in ``[-1, 1]``): ``[..., n_terms]``."""
+        if actions.shape[-1] != self.action_dim:
+            raise ValueError(
+                f"expected actions with last dimension {self.action_dim}, got shape {tuple(actions.shape)}"
+            )
+        if self.basis == "fourier":
+            phase = (math.pi / 2.0) * (actions @ self.indices.to(actions.dtype).T)
+            values = th.cat([th.cos(phase), th.sin(phase)], dim=-1)
+        else:
+            if self.basis == "polynomial":
+                exponents = th.arange(self.rank + 1, device=actions.device, dtype=actions.dtype)
+                table = actions.unsqueeze(-1) ** exponents  # [..., d, rank + 1]
+            else:
+                table = _legendre_table(actions, self.rank)
+            dims = th.arange(self.action_dim, device=actions.device)
+            values = table[..., dims, self.indices].prod(dim=-1)  # [..., n_terms]
+        return values * self.scale.to(values.dtype)
+
+    def extra_repr(self) -> str:
+        return f"basis={self.basis}, action_dim={self.action_dim}, rank={self.rank}, n_terms={self.n_terms}"

@@ -1,0 +1,242 @@
+"""Q-functional building blocks shared by QF, IQF, CQF and MQF.
+
+Every Q-functional policy here works on tensors shaped ``[batch, n_agents, ...]``
+(``n_agents = 1`` for single-agent QF and for the centralised CQF), so that one
+code path serves all algorithms: the coefficient networks of all agents and of
+all twin critics are evaluated in one batched call, and the values of all
+sampled actions for all agents and states are one matrix product.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
+from torch import nn
+
+from sb3_mqf.common.action_sampling import ActionSampler
+from sb3_mqf.common.basis import ActionBasis
+
+DEFAULT_NET_ARCH = (256, 256, 256)
+
+
+def check_action_space(action_space: spaces.Space) -> None:
+    """Raise a clear ``ValueError`` unless ``action_space`` is a bounded ``Box``."""
+    if not isinstance(action_space, spaces.Box):
+        raise ValueError(
+            f"Q-functionals need a continuous Box action space, got {action_space}; "
+            "for discrete actions use SB3's DQN"
+        )
+    if not (np.all(np.isfinite(action_space.low)) and np.all(np.isfinite(action_space.high))):
+        raise ValueError(
+            f"Q-functionals sample actions uniformly and need a bounded Box action space, got {action_space} "
+            "(low and high must be finite)"
+        )
+
+
+class CoefficientNet(nn.Module):
+    """``n_members`` independent MLPs evaluated in one batched call.
+
+    SB3's ``create_mlp`` builds one MLP; twin critics and one network per agent need
+    several that see different inputs, so each layer holds a stack of weights
+    ``[n_members, in, out]`` applied with one ``einsum``. ``net_arch`` and
+    ``activation_fn`` mean what they mean in SB3, and each member is initialised
+    like ``nn.Linear``.
+
+    :param in_dim: input size
+    :param out_dim: output size (the number of basis coefficients)
+    :param net_arch: hidden layer sizes
+    :param activation_fn: activation class applied after each hidden layer
+    :param n_members: number of independent networks
+    """
+
+    def __init__(
+        self,
+        in_dim: int,
+        out_dim: int,
+        net_arch: list[int] | tuple[int, ...],
+        activation_fn: type[nn.Module] = nn.Tanh,
+        n_members: int = 1,
+    ):
+        super().__init__()
+        dims = [in_dim, *net_arch, out_dim]
+        self.n_members = n_members
+        self.weights = nn.ParameterList()
+        self.biases = nn.ParameterList()
+        for fan_in, fan_out in zip(dims[:-1], dims[1:], strict=True):
+            bound = 1.0 / math.sqrt(fan_in)
+            self.weights.append(nn.Parameter(th.empty(n_members, fan_in, fan_out).uniform_(-bound, bound)))
+            self.biases.append(nn.Parameter(th.empty(n_members, fan_out).uniform_(-bound, bound)))
+        self.activation = activation_fn()
+
+    def forward(self, x: th.Tensor) -> th.Tensor:
+        """``x``: ``[..., n_members, in_dim]`` (or ``[..., 1, in_dim]``, broadcast); returns ``[..., n_members, out_dim]``."""
+        x = x.expand(*x.shape[:-2], self.n_members, x.shape[-1])
+        last = len(self.weights) - 1
+        for i, (weight, bias) in enumerate(zip(self.weights, self.biases, strict=True)):
+            x = th.einsum("...mi,mio->...mo", x, weight) + bias
+            if i < last:
+                x = self.activation(x)
+        return x
+
+
+class QFunctionalPolicy(BasePolicy):
+    """Q-functional policy: coefficient networks, an action basis and greedy action selection.
+
+    ``Q_i(s, a) = c_i(s) . phi(a)``. Acting and targets take the max over one shared
+    set of sampled actions (see :class:`~sb3_mqf.common.action_sampling.ActionSampler`).
+    Actions are rescaled to ``[-1, 1]`` for the basis, so any bounded Box works
+    (``squash_output=True``: SB3 unscales the returned actions).
+
+    :param observation_space: observation space of one agent
+    :param action_space: action space of one agent
+    :param lr_schedule: learning rate schedule
+    :param net_arch: hidden layers of each coefficient network (default 3 x 256)
+    :param activation_fn: activation of the coefficient networks (default tanh)
+    :param basis: ``"polynomial"``, ``"legendre"`` or ``"fourier"``
+    :param rank: maximal total degree of the basis
+    :param scale_by_norm: divide basis term ``k`` by ``||k||^2``
+    :param n_action_samples: sampled actions per greedy evaluation (acting and targets)
+    :param action_bank_size: draw a bank of this many actions once and index it at random
+    :param n_critics: number of coefficient networks per agent; with 2, the min over
+        them is used for acting and targets (TD3-style twin estimates)
+    :param n_agents: agents whose observations arrive together (1 for QF and CQF)
+    :param share_parameters: one coefficient network for all agents, or one each
+    :param agent_id: append a one-hot agent id to each agent's observation (useful with
+        shared parameters, so agents can still behave differently)
+    :param optimizer_class: optimizer class
+    :param optimizer_kwargs: optimizer keyword arguments (besides the learning rate)
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Box,
+        action_space: spaces.Box,
+        lr_schedule: Schedule,
+        net_arch: list[int] | None = None,
+        activation_fn: type[nn.Module] = nn.Tanh,
+        basis: str = "polynomial",
+        rank: int = 2,
+        scale_by_norm: bool = False,
+        n_action_samples: int = 1000,
+        action_bank_size: int | None = None,
+        n_critics: int = 1,
+        n_agents: int = 1,
+        share_parameters: bool = True,
+        agent_id: bool = False,
+        optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
+        optimizer_kwargs: dict[str, Any] | None = None,
+    ):
+        check_action_space(action_space)
+        super().__init__(
+            observation_space,
+            action_space,
+            optimizer_class=optimizer_class,
+            optimizer_kwargs=optimizer_kwargs,
+            squash_output=True,
+        )
+        if not isinstance(n_critics, int) or n_critics < 1:
+            raise ValueError(f"n_critics must be an integer >= 1, got {n_critics!r}")
+        if not isinstance(n_agents, int) or n_agents < 1:
+            raise ValueError(f"n_agents must be an integer >= 1, got {n_agents!r}")
+        self.net_arch = list(DEFAULT_NET_ARCH if net_arch is None else net_arch)
+        self.activation_fn = activation_fn
+        self.n_critics = n_critics
+        self.n_agents = n_agents
+        self.share_parameters = share_parameters
+        self.agent_id = agent_id
+        self.obs_dim = int(np.prod(observation_space.shape))
+        self.action_dim = int(np.prod(action_space.shape))
+        self.basis = ActionBasis(self.action_dim, rank, basis, scale_by_norm)
+        self.sampler = ActionSampler(self.basis, n_action_samples, action_bank_size)
+        self._build(lr_schedule)
+
+    def _make_coefficient_net(self) -> CoefficientNet:
+        in_dim = self.obs_dim + (self.n_agents if self.agent_id else 0)
+        members = self.n_critics * (1 if self.share_parameters else self.n_agents)
+        return CoefficientNet(in_dim, self.basis.n_terms, self.net_arch, self.activation_fn, members)
+
+    def _build(self, lr_schedule: Schedule) -> None:
+        self.q_net = self._make_coefficient_net()
+        self.q_net_target = self._make_coefficient_net()
+        self.q_net_target.load_state_dict(self.q_net.state_dict())
+        self.q_net_target.requires_grad_(False)
+        self.optimizer = self.optimizer_class(
+            self.q_net.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs
+        )
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(
+            net_arch=self.net_arch,
+            activation_fn=self.activation_fn,
+            basis=self.basis.basis,
+            rank=self.basis.rank,
+            scale_by_norm=self.basis.scale_by_norm,
+            n_action_samples=self.sampler.n_action_samples,
+            action_bank_size=self.sampler.bank_size,
+            n_critics=self.n_critics,
+            n_agents=self.n_agents,
+            share_parameters=self.share_parameters,
+            agent_id=self.agent_id,
+            lr_schedule=self._dummy_schedule,
+            optimizer_class=self.optimizer_class,
+            optimizer_kwargs=self.optimizer_kwargs,
+        )
+        return data
+
+    def coefficients(self, obs: th.Tensor, target: bool = False) -> th.Tensor:
+        """Basis coefficients ``[B, n_critics, n_agents, n_terms]`` of observations ``[B, n_agents, obs_dim]``."""
+        batch = obs.shape[0]
+        x = obs.reshape(batch, self.n_agents, self.obs_dim).float()
+        if self.agent_id:
+            ids = th.eye(self.n_agents, device=x.device, dtype=x.dtype).expand(batch, -1, -1)
+            x = th.cat([x, ids], dim=-1)
+        net = self.q_net_target if target else self.q_net
+        if self.share_parameters:  # agents are batch rows; members are the critics
+            return net(x.unsqueeze(-2)).transpose(1, 2)
+        x = x.unsqueeze(1).expand(batch, self.n_critics, self.n_agents, x.shape[-1])
+        out = net(x.reshape(batch, self.n_critics * self.n_agents, -1))
+        return out.reshape(batch, self.n_critics, self.n_agents, -1)
+
+    def q_values(self, obs: th.Tensor, actions: th.Tensor, target: bool = False) -> th.Tensor:
+        """``Q`` of each critic and agent, ``[B, n_critics, n_agents]``, for scaled actions ``[B, n_agents, d]``."""
+        features = self.basis(actions.reshape(obs.shape[0], self.n_agents, self.action_dim).float())
+        return (self.coefficients(obs, target) * features.unsqueeze(1)).sum(dim=-1)
+
+    def greedy(
+        self, obs: th.Tensor, target: bool = False, deterministic: bool = False
+    ) -> tuple[th.Tensor, th.Tensor]:
+        """Best sampled action per agent and its value.
+
+        All states and agents share one sampled set (the fixed evaluation set when
+        ``deterministic``); with twin critics the min over critics is maximised.
+
+        :return: scaled actions ``[B, n_agents, d]`` and values ``[B, n_agents]``
+        """
+        actions, features = self.sampler.evaluation_set() if deterministic else self.sampler.sample()
+        q = self.coefficients(obs, target) @ features.T  # [B, n_critics, n_agents, K]
+        values, best = q.min(dim=1).values.max(dim=-1)
+        return actions[best], values
+
+    def forward(self, obs: th.Tensor, deterministic: bool = True) -> th.Tensor:
+        return self._predict(obs, deterministic=deterministic)
+
+    def _predict(self, observation: PyTorchObs, deterministic: bool = True) -> th.Tensor:
+        obs = observation.reshape(-1, self.obs_dim)  # type: ignore[union-attr]
+        if obs.shape[0] % self.n_agents:
+            raise ValueError(
+                f"this policy acts for {self.n_agents} agents at once: expected a multiple of {self.n_agents} "
+                f"observation rows (copy-major, as the agents layout gives them), got {obs.shape[0]}"
+            )
+        actions, _ = self.greedy(obs.reshape(-1, self.n_agents, self.obs_dim), deterministic=deterministic)
+        return actions.reshape(-1, self.action_dim)
+
+    def set_training_mode(self, mode: bool) -> None:
+        self.q_net.train(mode)
+        self.training = mode

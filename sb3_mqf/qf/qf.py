@@ -1,0 +1,271 @@
+"""QF: Q-functionals (Lobel et al., 2023) as an SB3 off-policy algorithm.
+
+The update, top to bottom::
+
+    y      = r + gamma * (1 - terminal) * max_{a' in A'} Q_target(s', a')   # A': one shared sampled set
+    loss   = L(Q(s, a), y)                                                   # MSE or Huber
+    w_T   <- tau * w + (1 - tau) * w_T                                       # every gradient step
+
+IQF and MQF subclass QF and change only how predictions and targets are formed
+(:meth:`QF._predictions_and_targets`); everything else (exploration, logging,
+saving) is shared.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar, NamedTuple, TypeVar
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.noise import ActionNoise
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.utils import LinearSchedule, polyak_update
+from torch.nn import functional as F
+
+from sb3_mqf.common.policies import QFunctionalPolicy, check_action_space
+from sb3_mqf.qf.policies import MlpQFunctional
+
+SelfQF = TypeVar("SelfQF", bound="QF")
+
+LOSSES = {"mse": F.mse_loss, "huber": F.smooth_l1_loss}
+
+
+class AgentBatch(NamedTuple):
+    """A replay sample viewed as ``[batch, n_agents, ...]`` (``n_agents = 1`` for single-agent buffers)."""
+
+    observations: th.Tensor  # [B, N, obs_dim]
+    actions: th.Tensor  # [B, N, act_dim]
+    next_observations: th.Tensor  # [B, N, obs_dim]
+    rewards: th.Tensor  # [B, N]
+    dones: th.Tensor  # [B, 1], terminal (not truncated)
+    discounts: th.Tensor | float  # [B, 1] for n-step buffers, else gamma
+
+
+class QF(OffPolicyAlgorithm):
+    """Q-functionals for continuous actions.
+
+    :param policy: ``"MlpQFunctional"`` or a :class:`~sb3_mqf.common.policies.QFunctionalPolicy` subclass
+    :param env: environment (or its gymnasium id) with a bounded Box action space
+    :param learning_rate: Adam learning rate, constant or schedule
+    :param buffer_size: replay buffer size
+    :param learning_starts: uniformly random steps before learning starts
+    :param batch_size: minibatch size
+    :param tau: soft target update coefficient, applied after every gradient step
+    :param gamma: discount factor
+    :param train_freq: update the model every ``train_freq`` steps (or ``(n, "episode")``)
+    :param gradient_steps: gradient steps per update (-1: as many as environment steps collected)
+    :param action_noise: SB3 action noise (e.g. ``NormalActionNoise``) added to the greedy action
+        in the scaled ``[-1, 1]`` space
+    :param replay_buffer_class: replay buffer class (default SB3's ``ReplayBuffer``)
+    :param replay_buffer_kwargs: keyword arguments of the replay buffer
+    :param optimize_memory_usage: SB3's memory-efficient replay buffer variant
+    :param n_steps: n-step returns (SB3's ``NStepReplayBuffer``)
+    :param exploration_fraction: fraction of training over which epsilon decays linearly
+    :param exploration_initial_eps: initial probability of a uniformly random action
+    :param exploration_final_eps: final probability of a uniformly random action (0 and 0
+        turn epsilon-greedy off, e.g. when using ``action_noise``)
+    :param loss: ``"mse"`` or ``"huber"``
+    :param max_grad_norm: clip the gradient norm to this value (``None``: no clipping)
+    :param stats_window_size: episodes averaged for the rollout logs
+    :param tensorboard_log: TensorBoard log folder
+    :param policy_kwargs: policy keyword arguments (``net_arch``, ``basis``, ``rank``,
+        ``n_action_samples``, ``n_critics``, ...)
+    :param verbose: 0 none, 1 info, 2 debug
+    :param seed: random seed
+    :param device: torch device
+    :param _init_setup_model: build the networks at construction
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpQFunctional": MlpQFunctional}
+    policy: QFunctionalPolicy
+    exploration_schedule: Schedule
+
+    def __init__(
+        self,
+        policy: str | type[QFunctionalPolicy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule = 1e-4,
+        buffer_size: int = 500_000,
+        learning_starts: int = 10_000,
+        batch_size: int = 512,
+        tau: float = 0.005,
+        gamma: float = 0.99,
+        train_freq: int | tuple[int, str] = 1,
+        gradient_steps: int = 1,
+        action_noise: ActionNoise | None = None,
+        replay_buffer_class: type[ReplayBuffer] | None = None,
+        replay_buffer_kwargs: dict[str, Any] | None = None,
+        optimize_memory_usage: bool = False,
+        n_steps: int = 1,
+        exploration_fraction: float = 0.1,
+        exploration_initial_eps: float = 1.0,
+        exploration_final_eps: float = 0.05,
+        loss: str = "mse",
+        max_grad_norm: float | None = None,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+    ) -> None:
+        if loss not in LOSSES:
+            raise ValueError(f"Unknown loss {loss!r}: valid losses are {', '.join(LOSSES)}")
+        for name, eps in (
+            ("exploration_initial_eps", exploration_initial_eps),
+            ("exploration_final_eps", exploration_final_eps),
+        ):
+            if not 0.0 <= eps <= 1.0:
+                raise ValueError(f"{name} must be a probability in [0, 1], got {eps!r}")
+        if not isinstance(env, str) and env is not None:
+            check_action_space(env.action_space)  # before SB3's own, less helpful, assertions
+        super().__init__(
+            policy,
+            env,
+            learning_rate,
+            buffer_size,
+            learning_starts,
+            batch_size,
+            tau,
+            gamma,
+            train_freq,
+            gradient_steps,
+            action_noise=action_noise,
+            replay_buffer_class=replay_buffer_class,
+            replay_buffer_kwargs=replay_buffer_kwargs,
+            optimize_memory_usage=optimize_memory_usage,
+            n_steps=n_steps,
+            policy_kwargs=policy_kwargs,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            verbose=verbose,
+            device=device,
+            seed=seed,
+            sde_support=False,
+            support_multi_env=True,
+        )
+        if getattr(self, "action_space", None) is not None:
+            check_action_space(self.action_space)
+        self.exploration_fraction = exploration_fraction
+        self.exploration_initial_eps = exploration_initial_eps
+        self.exploration_final_eps = exploration_final_eps
+        self.exploration_rate = 0.0
+        self.loss = loss
+        self.max_grad_norm = max_grad_norm
+        if _init_setup_model:
+            self._setup_model()
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        self.exploration_schedule = LinearSchedule(
+            self.exploration_initial_eps, self.exploration_final_eps, self.exploration_fraction
+        )
+
+    @property
+    def n_agents(self) -> int:
+        """Agents acting together in one observation batch (1 for single-agent QF)."""
+        return self.policy.n_agents
+
+    def _on_step(self) -> None:
+        self.exploration_rate = self.exploration_schedule(self._current_progress_remaining)
+        self.logger.record("rollout/exploration_rate", self.exploration_rate)
+
+    def _agent_batch(self, data: Any) -> AgentBatch:
+        """View a replay sample as ``[B, n_agents, ...]`` tensors."""
+        batch = data.observations.shape[0]
+        discounts = getattr(data, "discounts", None)
+        return AgentBatch(
+            observations=data.observations.reshape(batch, self.n_agents, -1),
+            actions=data.actions.reshape(batch, self.n_agents, -1),
+            next_observations=data.next_observations.reshape(batch, self.n_agents, -1),
+            rewards=data.rewards.reshape(batch, self.n_agents),
+            dones=data.dones.reshape(batch, 1),
+            discounts=self.gamma if discounts is None else discounts.reshape(batch, 1),
+        )
+
+    def _predictions_and_targets(self, batch: AgentBatch) -> tuple[th.Tensor, th.Tensor]:
+        """Per-agent TD: ``Q_i(s, a_i)`` ``[B, n_critics, N]`` and ``y_i`` ``[B, 1, N]`` from each agent's own reward."""
+        with th.no_grad():
+            _, next_values = self.policy.greedy(batch.next_observations, target=True)  # [B, N]
+            targets = batch.rewards + (1.0 - batch.dones) * batch.discounts * next_values
+        predictions = self.policy.q_values(batch.observations, batch.actions)
+        return predictions, targets.unsqueeze(1)
+
+    def train(self, gradient_steps: int, batch_size: int = 512) -> None:
+        self.policy.set_training_mode(True)
+        self._update_learning_rate(self.policy.optimizer)
+        loss_fn = LOSSES[self.loss]
+        losses, q_means = [], []
+        for _ in range(gradient_steps):
+            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            predictions, targets = self._predictions_and_targets(self._agent_batch(data))
+            # Sum over twin critics (as TD3 does), mean over batch and agents.
+            loss = (
+                loss_fn(predictions, targets.expand_as(predictions), reduction="none").mean(dim=(0, 2)).sum()
+            )
+            self.policy.optimizer.zero_grad()
+            loss.backward()
+            if self.max_grad_norm is not None:
+                th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+            self.policy.optimizer.step()
+            self._update_targets()
+            losses.append(loss.item())
+            q_means.append(predictions.detach().mean().item())
+        self._n_updates += gradient_steps
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/loss", float(np.mean(losses)))
+        self.logger.record("train/q_mean", float(np.mean(q_means)))
+
+    def _update_targets(self) -> None:
+        polyak_update(self.policy.q_net.parameters(), self.policy.q_net_target.parameters(), self.tau)
+
+    def predict(
+        self,
+        observation: np.ndarray | dict[str, np.ndarray],
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """Greedy action over the sampled set; with ``deterministic=False`` each row is replaced
+        by a uniformly random action with probability ``exploration_rate`` (epsilon-greedy)."""
+        actions, state = self.policy.predict(observation, state, episode_start, deterministic)
+        if not deterministic and self.exploration_rate > 0.0:
+            assert isinstance(self.action_space, spaces.Box)
+            rows = actions.reshape(-1, *self.action_space.shape)
+            explore = np.random.rand(len(rows)) < self.exploration_rate
+            if explore.any():
+                low, high = self.action_space.low, self.action_space.high
+                rows[explore] = np.random.uniform(
+                    low, high, size=(int(explore.sum()), *self.action_space.shape)
+                )
+            actions = rows.reshape(actions.shape)
+        return actions, state
+
+    def learn(
+        self: SelfQF,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 4,
+        tb_log_name: str = "QF",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfQF:
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "exploration_schedule"]
+
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        return ["policy", "policy.optimizer"], []

@@ -1,0 +1,187 @@
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from bandits import QuadraticBandit
+from gymnasium import spaces
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.noise import NormalActionNoise
+
+from sb3_mqf import QF
+from sb3_mqf.common.basis import BASIS_NAMES, multi_indices
+from sb3_mqf.common.policies import QFunctionalPolicy
+
+
+def make_policy(obs_dim=3, act_dim=2, **kwargs):
+    obs_space = spaces.Box(-1, 1, (obs_dim,), np.float32)
+    act_space = spaces.Box(-2, 3, (act_dim,), np.float32)
+    return QFunctionalPolicy(obs_space, act_space, lambda _: 1e-3, net_arch=[16], **kwargs)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    basis=st.sampled_from(BASIS_NAMES),
+    rank=st.integers(1, 3),
+    n_agents=st.integers(1, 3),
+    share=st.booleans(),
+    n_critics=st.integers(1, 2),
+    seed=st.integers(0, 2**16),
+)
+def test_q_values_equal_explicit_sum_over_basis_terms(basis, rank, n_agents, share, n_critics, seed):
+    th.manual_seed(seed)
+    policy = make_policy(
+        basis=basis, rank=rank, n_agents=n_agents, share_parameters=share, n_critics=n_critics
+    )
+    obs = th.rand(4, n_agents, 3)
+    actions = th.rand(4, n_agents, 2) * 2 - 1
+    q = policy.q_values(obs, actions)
+    coeffs = policy.coefficients(obs)
+    k = multi_indices(2, rank)
+    expected = th.zeros(4, n_critics, n_agents)
+    for term, (k1, k2) in enumerate(k.tolist()):
+        a1, a2 = actions[..., 0], actions[..., 1]
+        if basis == "polynomial":
+            phi = [a1**k1 * a2**k2]
+        elif basis == "legendre":
+            legendre = lambda n, t: [th.ones_like(t), t, 0.5 * (3 * t**2 - 1), 0.5 * (5 * t**3 - 3 * t)][n]  # noqa: E731
+            phi = [legendre(k1, a1) * legendre(k2, a2)]
+        else:
+            phase = np.pi / 2 * (k1 * a1 + k2 * a2)
+            phi = [th.cos(phase), th.sin(phase)]
+        for part, value in enumerate(phi):
+            expected += coeffs[..., term + part * len(k)] * value.unsqueeze(1)
+    assert th.allclose(q, expected, atol=1e-4)
+
+
+def test_greedy_is_the_best_of_the_shared_set():
+    policy = make_policy(n_agents=2, share_parameters=False, n_critics=2)
+    obs = th.rand(5, 2, 3)
+    th.manual_seed(1)
+    actions, values = policy.greedy(obs)
+    th.manual_seed(1)
+    candidates, _ = policy.sampler.sample()
+    q = th.stack([policy.q_values(obs, c.expand(5, 2, 2)).min(dim=1).values for c in candidates], -1)
+    assert th.allclose(values, q.max(-1).values, atol=1e-5)
+    assert th.allclose(actions, candidates[q.argmax(-1)])
+
+
+def test_separate_agent_networks_differ_and_agent_id_is_used():
+    obs = th.rand(3, 1, 3).expand(3, 2, 3)  # both agents see the same observation
+    separate = make_policy(n_agents=2, share_parameters=False).coefficients(obs)
+    assert not th.allclose(separate[:, :, 0], separate[:, :, 1])
+    shared = make_policy(n_agents=2).coefficients(obs)
+    assert th.allclose(shared[:, :, 0], shared[:, :, 1])
+    with_id = make_policy(n_agents=2, agent_id=True).coefficients(obs)
+    assert not th.allclose(with_id[:, :, 0], with_id[:, :, 1])
+
+
+@pytest.mark.parametrize(("optimum", "low", "high"), [((0.5, -0.3), -1.0, 1.0), ((2.5, 1.2), 0.0, 4.0)])
+def test_qf_learns_bandit_optimum(optimum, low, high):
+    model = QF(
+        "MlpQFunctional",
+        QuadraticBandit(optimum, low, high),
+        learning_rate=1e-3,
+        learning_starts=200,
+        batch_size=64,
+        exploration_fraction=0.3,
+        exploration_final_eps=0.1,
+        policy_kwargs=dict(net_arch=[64, 64]),
+        seed=0,
+    )
+    model.learn(2000)
+    action, _ = model.predict(np.zeros(1, np.float32), deterministic=True)
+    assert np.abs(action - np.asarray(optimum)).max() < 0.1
+
+
+def test_save_load_round_trip_and_evaluate_policy(tmp_path):
+    model = QF(
+        "MlpQFunctional",
+        "Pendulum-v1",
+        learning_starts=100,
+        batch_size=32,
+        action_noise=NormalActionNoise(np.zeros(1), 0.1 * np.ones(1)),
+        exploration_initial_eps=0.0,
+        exploration_final_eps=0.0,
+        policy_kwargs=dict(net_arch=[32, 32], n_critics=2, basis="legendre", rank=3),
+        seed=0,
+    )
+    model.learn(300)
+    obs = np.random.default_rng(0).uniform(-1, 1, (20, 3)).astype(np.float32)
+    before, _ = model.predict(obs, deterministic=True)
+    model.save(tmp_path / "qf")
+    loaded = QF.load(tmp_path / "qf")
+    after, _ = loaded.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(before, after)
+    assert loaded.policy.basis.basis == "legendre" and loaded.policy.n_critics == 2
+    for p, q in zip(model.policy.state_dict().values(), loaded.policy.state_dict().values(), strict=True):
+        assert th.equal(p, q)
+    mean, std = evaluate_policy(loaded, gym.make("Pendulum-v1"), n_eval_episodes=2)
+    assert np.isfinite(mean) and np.isfinite(std)
+    assert (after >= -2.0).all() and (after <= 2.0).all()
+
+
+def test_training_logs_loss_and_q(tmp_path):
+    from stable_baselines3.common.logger import configure
+
+    model = QF(
+        "MlpQFunctional",
+        QuadraticBandit(),
+        learning_starts=10,
+        batch_size=8,
+        policy_kwargs=dict(net_arch=[8]),
+    )
+    model.set_logger(configure(str(tmp_path), ["csv"]))
+    model.learn(60, log_interval=1)
+    header = (tmp_path / "progress.csv").read_text().splitlines()[0].split(",")
+    assert {"train/loss", "train/q_mean", "rollout/exploration_rate"} <= set(header)
+
+
+def test_epsilon_greedy_explores_per_row():
+    model = QF(
+        "MlpQFunctional", QuadraticBandit(), exploration_initial_eps=1.0, policy_kwargs=dict(net_arch=[8])
+    )
+    model.exploration_rate = 0.5
+    obs = np.zeros((400, 1), np.float32)
+    greedy, _ = model.predict(obs, deterministic=True)
+    explored, _ = model.predict(obs, deterministic=False)
+    changed = (np.abs(explored - greedy) > 1e-6).any(axis=1).mean()
+    assert 0.35 < changed < 0.65
+
+
+class _DiscreteEnv(QuadraticBandit):
+    def __init__(self):
+        super().__init__()
+        self.action_space = spaces.Discrete(3)
+
+
+class _UnboundedEnv(QuadraticBandit):
+    def __init__(self):
+        super().__init__()
+        self.action_space = spaces.Box(-np.inf, np.inf, (2,), np.float32)
+
+
+@pytest.mark.parametrize(
+    ("make", "match"),
+    [
+        (lambda: QF("MlpQFunctional", _DiscreteEnv()), "continuous Box action space, got Discrete\\(3\\)"),
+        (lambda: QF("MlpQFunctional", _UnboundedEnv()), "bounded Box action space.*finite"),
+        (
+            lambda: QF("MlpQFunctional", QuadraticBandit(), policy_kwargs=dict(basis="wavelet")),
+            "Unknown basis 'wavelet'",
+        ),
+        (
+            lambda: QF("MlpQFunctional", QuadraticBandit(), policy_kwargs=dict(rank=0)),
+            "rank must be an integer >= 1, got 0",
+        ),
+        (
+            lambda: QF("MlpQFunctional", QuadraticBandit(), policy_kwargs=dict(n_action_samples=0)),
+            "n_action_samples must be an integer >= 1, got 0",
+        ),
+        (lambda: QF("MlpQFunctional", QuadraticBandit(), loss="l1"), "Unknown loss 'l1'.*mse, huber"),
+    ],
+)
+def test_bad_input_errors(make, match):
+    with pytest.raises(ValueError, match=match):
+        make()
