@@ -5,11 +5,16 @@ One multi-agent environment with homogeneous ``Box`` spaces becomes an SB3
 layouts"):
 
 ``"agents"`` (IQF, MQF, IDDPG, MADDPG)
-    SuperSuit's ``pettingzoo_env_to_vec_env_v1`` + ``concat_vec_envs_v1``:
-    every agent of every copy is one VecEnv index, copy-major,
-    ``index = copy * n_agents + agent`` (agents in ``possible_agents`` order).
-    :class:`MultiAgentVecEnv` wraps SuperSuit's SB3 wrapper and fixes what it
-    leaves out (time-limit flag, seeding, team episode statistics).
+    SuperSuit's ``pettingzoo_env_to_vec_env_v1`` per copy, concatenated by
+    SuperSuit's ``ConcatVecEnv`` (or its worker-process variant) under its SB3
+    wrapper, exactly as ``concat_vec_envs_v1`` assembles them, except that each
+    copy is built by its own factory call: ``concat_vec_envs_v1`` clones one env
+    object with ``cloudpickle``, which fails on Box2D envs (``SwigPyObject``)
+    and makes copies that replay the same episodes. Every agent of every copy
+    is one VecEnv index, copy-major, ``index = copy * n_agents + agent``
+    (agents in ``possible_agents`` order). :class:`MultiAgentVecEnv` wraps
+    SuperSuit's SB3 wrapper and adds what it leaves out (time-limit flag,
+    seeding, team episode statistics).
 
 ``"central"`` (CQF, CDDPG)
     One index per copy: :class:`CentralEnv` concatenates the agents'
@@ -40,17 +45,18 @@ terminal. Before SuperSuit sees the env, :class:`_TruncationFlagWrapper` writes
 every step, as SB3's ``DummyVecEnv`` does for gymnasium envs; the flag
 survives SuperSuit's info plumbing, in-process or in worker processes.
 
-Seeding (agents layout): SuperSuit clones one env object ``n_copies`` times
-with ``cloudpickle``, so unseeded copies may replay the same episodes, and its
-SB3 wrapper drops the seed given to ``reset``. :class:`MultiAgentVecEnv`
-therefore always seeds the first reset: copy ``c`` gets ``seed + c`` (a fresh
-random base seed when none was given, as SB3's ``VecEnv.seed(None)`` does);
-later resets continue each copy's own random stream.
+Seeding (agents layout): SuperSuit's SB3 wrapper drops the seed given to
+``reset`` and never forwards SB3's ``VecEnv.seed``, so an env that seeds itself
+in its constructor would run the same episodes in every copy.
+:class:`MultiAgentVecEnv` therefore always seeds the first reset: copy ``c``
+gets ``seed + c`` (a fresh random base seed when none was given, as SB3's
+``VecEnv.seed(None)`` draws one); later resets continue each copy's own random
+stream. The central layout uses SB3's own seeding, which also gives copy ``c``
+``seed + c``.
 """
 
 from __future__ import annotations
 
-import importlib
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -66,6 +72,8 @@ from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
 from stable_baselines3.common.monitor import Monitor, ResultsWriter
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvObs, VecEnvStepReturn
+from supersuit.vector import MakeCPUAsyncConstructor, MarkovVectorEnv
+from supersuit.vector.sb3_vector_wrapper import SB3VecEnvWrapper
 
 LAYOUTS = ("agents", "central")
 
@@ -528,16 +536,6 @@ class CentralVecEnv(VecEnvWrapper):
 # ---------------------------------------------------------------------------
 
 
-def _registry():
-    """The scenario registry module, or ``None`` while ``sb3_mqf.envs.registry`` does not exist."""
-    try:
-        return importlib.import_module("sb3_mqf.envs.registry")
-    except ModuleNotFoundError as err:
-        if err.name != "sb3_mqf.envs.registry":
-            raise
-        return None
-
-
 def make_vec_env(
     env: str | Callable[..., ParallelEnv],
     n_envs: int = 1,
@@ -560,14 +558,14 @@ def make_vec_env(
     :param layout: ``"agents"`` (one index per agent per copy, copy-major) or
         ``"central"`` (one joint agent per copy)
     :param seed: base seed; copy ``c`` is reset with ``seed + c``. ``None``:
-        the agents layout draws a random base seed so that its cloned copies
-        still differ; the central layout leaves each copy to its own seeding
+        the agents layout draws a random base seed so that its copies still
+        differ; the central layout leaves each copy to its own seeding
     :param env_kwargs: keyword arguments for the env constructor
     :param vec_env_cls: ``DummyVecEnv`` (default, one process) or
         ``SubprocVecEnv``; for the agents layout ``SubprocVecEnv`` runs each copy
         in its own SuperSuit worker process (one copy per process keeps the
         seeds ``seed + c``: SuperSuit's seeds overlap when a process holds
-        several copies)
+        several copies; SuperSuit keeps a single copy in this process)
     :param monitor_dir: folder for SB3 monitor CSV files, one per copy
     :return: a :class:`MultiAgentVecEnv` (agents), a :class:`CentralVecEnv`
         (central) or SB3's VecEnv (gymnasium id)
@@ -585,8 +583,9 @@ def make_vec_env(
 
     if isinstance(env, str):
         env_id = env
-        registry = _registry()
-        known = list(registry.ENV_IDS) if registry is not None else []
+        from sb3_mqf.envs import registry  # lazy: sb3_mqf.envs imports this module
+
+        known = list(registry.ENV_IDS)
         if env_id in known:
 
             def factory() -> ParallelEnv:
@@ -623,11 +622,16 @@ def make_vec_env(
     if layout == "agents":
         probe_obs, _ = probe.reset(seed=seed)
         _check_agents_present(probe, agent_names, list(probe_obs), "after reset")
-        markov = ss.pettingzoo_env_to_vec_env_v1(_TruncationFlagWrapper(probe))
-        num_cpus = n_envs if vec_env_cls is SubprocVecEnv else 0
-        sb3_venv = ss.concat_vec_envs_v1(markov, n_envs, num_cpus=num_cpus, base_class="stable_baselines3")
-        # SuperSuit has cloned (or sent to its workers) the probe by now; the clones run, the probe is spare.
         probe.close()
+
+        def make_copy() -> MarkovVectorEnv:
+            return ss.pettingzoo_env_to_vec_env_v1(_TruncationFlagWrapper(factory()))
+
+        # What concat_vec_envs_v1 does, but with one factory call per copy: it would clone one env
+        # object with cloudpickle, which fails on Box2D envs (SwigPyObject) and yields identical clones.
+        num_cpus = n_envs if vec_env_cls is SubprocVecEnv else 0
+        concat = MakeCPUAsyncConstructor(num_cpus)([make_copy] * n_envs, obs_space, act_space)
+        sb3_venv = SB3VecEnvWrapper(concat)
         venv = MultiAgentVecEnv(sb3_venv, agent_names, weight, monitor_dir=monitor_dir, env_id=env_id)
         venv.seed(seed)
         return venv
