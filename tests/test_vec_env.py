@@ -70,7 +70,7 @@ class CounterEnv(ParallelEnv):
     def reset(self, seed=None, options=None):
         if seed is not None:
             self._rng = np.random.default_rng(seed)
-        self.t = 0
+        self.t = (options or {}).get("start_t", 0)
         self.u = float(self._rng.uniform())
         self.agents = list(self.possible_agents)
         return self._obs(), {a: {} for a in self.agents}
@@ -142,6 +142,13 @@ def test_agents_layout_attributes_and_index_order():
     np.testing.assert_allclose(rewards, np.array([1, 2, 3, 1, 2, 3]) * np.arange(6))
     assert not dones.any()
     assert venv.get_attr("max_cycles") == [4] * 6
+    # reset options reach every copy (SuperSuit's SB3 wrapper drops them)
+    venv.set_options({"start_t": 2})
+    np.testing.assert_array_equal(venv.reset()[:, 1], [2] * 6)
+    venv.set_options([{"start_t": 1}] * 6)
+    np.testing.assert_array_equal(venv.reset()[:, 1], [1] * 6)
+    with pytest.raises(ValueError, match="same options"):
+        venv.set_options([{"start_t": 1}] * 5 + [{}])
 
 
 def test_truncation_sets_time_limit_flag():

@@ -272,6 +272,7 @@ class MultiAgentVecEnv(VecEnvWrapper):
         self.team_reward_weight = float(team_reward_weight)
         super().__init__(venv)
         self._pending_seed: int | None = None
+        self._pending_options: dict[str, Any] | None = None
         self._seeded_once = False
         self._t_start = time.time()
         self._ep_returns = np.zeros(self.n_copies, dtype=np.float64)
@@ -309,17 +310,34 @@ class MultiAgentVecEnv(VecEnvWrapper):
         self._pending_seed = int(seed)
         return [self._pending_seed + i // self.n_agents for i in range(self.num_envs)]
 
+    def set_options(self, options: list[dict] | dict | None = None) -> None:
+        """Options for the next reset, passed to every copy's ``reset(options=...)``.
+
+        :param options: one dict for all copies, or one per VecEnv index (SB3's
+            form) that must then be equal: SuperSuit passes a single options
+            dict to all copies
+        :raises ValueError: when the per-index options differ
+        """
+        if isinstance(options, list):
+            if any(o != options[0] for o in options):
+                raise ValueError(
+                    "the agents layout resets all copies with the same options; got different ones"
+                )
+            options = options[0] if options else None
+        self._pending_options = options
+
     def reset(self) -> VecEnvObs:
         """Reset every copy; the first reset is always seeded (see :meth:`seed`).
 
-        SuperSuit's SB3 wrapper ignores seeds, so the seeded reset goes to the
-        gymnasium-style vector env under it, which gives copy ``c`` ``seed + c``.
+        SuperSuit's SB3 wrapper ignores seeds and options, so the reset goes to
+        the gymnasium-style vector env under it, which gives copy ``c`` ``seed + c``.
         """
         if self._pending_seed is None and not self._seeded_once:
             self.seed(None)
         seed, self._pending_seed = self._pending_seed, None
+        options, self._pending_options = self._pending_options, None
         self._seeded_once = True
-        obs, reset_infos = self.venv.venv.reset(seed=seed)
+        obs, reset_infos = self.venv.venv.reset(seed=seed, options=options)
         self.venv.reset_infos = self.reset_infos = list(reset_infos)
         self._ep_returns[:] = 0.0
         self._ep_lengths[:] = 0
