@@ -255,7 +255,13 @@ class MultiWalkerLegsEnv(ParallelEnv):
         return observations, rewards, terminations, truncations, infos
 
     def state(self) -> np.ndarray:
-        """multiwalker's global state: walkers' 24 body values and the package pose."""
+        """multiwalker's global state: walkers' 24 body values and the package pose.
+
+        :raises RuntimeError: after a fall, when multiwalker has removed the
+            fallen walker's body and the state is undefined.
+        """
+        if any(walker.hull is None for walker in self.walker_env.walkers):
+            raise RuntimeError("state() is undefined after a walker fell (its body is removed): call reset()")
         return self.walker_env.state()
 
     def render(self) -> np.ndarray | None:
