@@ -36,6 +36,22 @@ def multi_indices(action_dim: int, rank: int) -> th.Tensor:
     return th.tensor(indices, dtype=th.long).reshape(-1, action_dim)
 
 
+def _factor_positions(indices: th.Tensor, rank: int) -> th.Tensor:
+    """Where each term's factors sit in a flattened ``[d, rank + 1]`` table of 1-D values.
+
+    A term of total degree ``<= rank`` has at most ``rank`` non-constant factors, so a
+    term is the product of ``rank`` table entries (padded with entry ``(0, 0)``, the
+    constant 1) instead of ``d``: the cost grows with ``rank``, not with ``d``.
+
+    :return: integer tensor ``[n_terms, rank]``
+    """
+    positions = th.zeros(len(indices), rank, dtype=th.long)
+    for term, k in enumerate(indices.tolist()):
+        nonzero = [j * (rank + 1) + kj for j, kj in enumerate(k) if kj > 0]
+        positions[term, : len(nonzero)] = th.tensor(nonzero, dtype=th.long)
+    return positions
+
+
 def _legendre_table(actions: th.Tensor, rank: int) -> th.Tensor:
     """``P_n(a)`` for ``n = 0..rank`` by Bonnet's recursion; shape ``[..., d, rank + 1]``."""
     table = [th.ones_like(actions), actions]
@@ -70,6 +86,7 @@ class ActionBasis(nn.Module):
         self.scale_by_norm = scale_by_norm
         indices = multi_indices(action_dim, rank)
         self.register_buffer("indices", indices, persistent=False)
+        self.register_buffer("factor_positions", _factor_positions(indices, rank), persistent=False)
         squared_norms = (indices**2).sum(dim=1).float().clamp(min=1.0)
         scale = 1.0 / squared_norms if scale_by_norm else th.ones(len(indices))
         if basis == "fourier":
@@ -97,8 +114,9 @@ class ActionBasis(nn.Module):
                 table = actions.unsqueeze(-1) ** exponents  # [..., d, rank + 1]
             else:
                 table = _legendre_table(actions, self.rank)
-            dims = th.arange(self.action_dim, device=actions.device)
-            values = table[..., dims, self.indices].prod(dim=-1)  # [..., n_terms]
+            flat = table.flatten(-2)  # [..., d * (rank + 1)]
+            factors = flat.index_select(-1, self.factor_positions.flatten())
+            values = factors.unflatten(-1, self.factor_positions.shape).prod(dim=-1)  # [..., n_terms]
         return values * self.scale.to(values.dtype)
 
     def extra_repr(self) -> str:

@@ -1,0 +1,3 @@
+from sb3_mqf.cqf.cqf import CQF
+
+__all__ = ["CQF"]

@@ -211,7 +211,7 @@ class QF(OffPolicyAlgorithm):
             self.policy.optimizer.zero_grad()
             loss.backward()
             if self.max_grad_norm is not None:
-                th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+                th.nn.utils.clip_grad_norm_(self.policy.trained_parameters(), self.max_grad_norm)
             self.policy.optimizer.step()
             self._update_targets()
             losses.append(loss.item())

@@ -1,0 +1,132 @@
+"""IQF: independent Q-functionals, one per agent, each learning from its own reward.
+
+The multi-agent analogue of independent Q-learning on the agents layout. The
+update is QF's, for every agent at once::
+
+    y_i = r_i + gamma * (1 - terminal) * max_{a' in A'} Q_i_target(s'_i, a')
+
+Samples are joint transitions (:class:`~sb3_mqf.common.buffers.JointReplayBuffer`),
+so one coefficient network per agent (``share_parameters=False``, the paper's
+setting) sees its own agent's rows; with shared parameters all agents train one
+network, optionally told apart by a one-hot id.
+"""
+
+from __future__ import annotations
+
+from typing import Any, TypeVar
+
+import torch as th
+from stable_baselines3.common.noise import ActionNoise
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+
+from sb3_mqf.common.buffers import JointReplayBuffer
+from sb3_mqf.common.multi_agent import resolve_env
+from sb3_mqf.common.policies import QFunctionalPolicy
+from sb3_mqf.qf.qf import QF
+
+SelfIQF = TypeVar("SelfIQF", bound="IQF")
+
+
+class IQF(QF):
+    """Independent Q-functionals on the agents layout.
+
+    Takes QF's arguments (see :class:`~sb3_mqf.qf.qf.QF`) plus:
+
+    :param env: an agents-layout VecEnv (``make_vec_env(id, layout="agents")``) or a scenario id
+    :param share_parameters: one coefficient network for all agents (default), or one per agent
+    :param agent_id: append a one-hot agent id to each agent's observation
+
+    On the agents layout SB3 counts one timestep per VecEnv index, i.e. per agent:
+    ``learn(total_timesteps)`` runs ``total_timesteps / n_agents`` environment steps,
+    ``learning_starts`` and ``buffer_size`` count agent transitions too, while
+    ``train_freq`` and ``gradient_steps`` count environment steps.
+    """
+
+    layout = "agents"
+
+    def __init__(
+        self,
+        policy: str | type[QFunctionalPolicy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule = 1e-3,
+        buffer_size: int = 500_000,
+        learning_starts: int = 10_000,
+        batch_size: int = 512,
+        tau: float = 0.005,
+        gamma: float = 0.99,
+        train_freq: int | tuple[int, str] = 1,
+        gradient_steps: int = 1,
+        action_noise: ActionNoise | None = None,
+        share_parameters: bool = True,
+        agent_id: bool = False,
+        exploration_fraction: float = 0.1,
+        exploration_initial_eps: float = 1.0,
+        exploration_final_eps: float = 0.05,
+        loss: str = "mse",
+        max_grad_norm: float | None = None,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+    ) -> None:
+        env = resolve_env(env, self.layout, type(self).__name__, seed)
+        n_agents = None
+        if env is not None:
+            n_agents = getattr(env, "n_agents", None)
+            if n_agents is None:
+                raise ValueError(
+                    f"{type(self).__name__} needs a multi-agent VecEnv with the agents layout "
+                    f"(sb3_mqf.envs.make_vec_env(env_id, layout='agents')), got {env!r}"
+                )
+        self.team_reward_weight = float(getattr(env, "team_reward_weight", 1.0)) if env is not None else 1.0
+        policy_kwargs = dict(policy_kwargs or {})
+        if n_agents is not None:
+            policy_kwargs.update(n_agents=n_agents, share_parameters=share_parameters, agent_id=agent_id)
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            buffer_size=buffer_size,
+            learning_starts=learning_starts,
+            batch_size=batch_size,
+            tau=tau,
+            gamma=gamma,
+            train_freq=train_freq,
+            gradient_steps=gradient_steps,
+            action_noise=action_noise,
+            replay_buffer_class=JointReplayBuffer,
+            replay_buffer_kwargs={"n_agents": n_agents} if n_agents is not None else None,
+            exploration_fraction=exploration_fraction,
+            exploration_initial_eps=exploration_initial_eps,
+            exploration_final_eps=exploration_final_eps,
+            loss=loss,
+            max_grad_norm=max_grad_norm,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            seed=seed,
+            device=device,
+            _init_setup_model=_init_setup_model,
+        )
+
+    def learn(
+        self: SelfIQF,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 4,
+        tb_log_name: str | None = None,
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfIQF:
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name or type(self).__name__,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )
