@@ -1,10 +1,12 @@
 """sb3-mqf: Q-functionals and Mixed Q-Functionals for Stable-Baselines3."""
 
 from sb3_mqf.cqf import CQF
+from sb3_mqf.ddpg import CDDPG, IDDPG
 from sb3_mqf.iqf import IQF
+from sb3_mqf.maddpg import MADDPG
 from sb3_mqf.mqf import MQF
 from sb3_mqf.qf import QF
 
 __version__ = "0.1.0"
 
-__all__ = ["CQF", "IQF", "MQF", "QF", "__version__"]
+__all__ = ["CDDPG", "CQF", "IDDPG", "IQF", "MADDPG", "MQF", "QF", "__version__"]

@@ -1,0 +1,304 @@
+"""IDDPG and CDDPG: SB3's own ``DDPG`` on the agents and the central layout.
+
+The paper's DDPG baselines are plain DDPG run two ways:
+
+- **IDDPG** on the agents layout: every agent of every copy is one VecEnv
+  index, so SB3's single actor and critic see each agent's own observation,
+  action and reward (independent learners with parameters shared across
+  agents; the paper's reference code keeps one network per agent).
+- **CDDPG** on the central layout: one joint agent per copy whose observation
+  and action are the concatenations over agents and whose reward is the team
+  reward.
+
+Nothing of DDPG is reimplemented: both classes are thin subclasses of
+:class:`stable_baselines3.DDPG` that check the layout, default to the paper's
+hyperparameters and exploration (Ornstein-Uhlenbeck noise), and let the actor
+and the critic have different learning rates and hidden activations, as in the
+paper's appendix (actor 2.5e-5 with tanh, critic 2.5e-4 with ReLU, 2 x 256).
+Team episode statistics come from the layouts (``info["episode"]`` once per
+copy), so ``rollout/ep_rew_mean`` is the team return, as for the QF family.
+
+Shared by the DDPG family (MADDPG too): :func:`check_continuous_action_space`
+and :func:`make_action_noise`.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3 import DDPG
+from stable_baselines3.common.noise import ActionNoise, NormalActionNoise, OrnsteinUhlenbeckActionNoise
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
+from stable_baselines3.common.utils import FloatSchedule, update_learning_rate
+from stable_baselines3.td3.policies import Actor, TD3Policy
+from torch import nn
+
+from sb3_mqf.common.multi_agent import resolve_env
+
+#: Exploration noises understood by ``noise_type`` (``None``: no noise).
+NOISE_TYPES = ("ornstein-uhlenbeck", "normal")
+
+#: Ornstein-Uhlenbeck mean reversion and time step of the paper's reference DDPG
+#: (the common DDPG implementation it copies: theta 0.2, dt 1e-2; sigma is ``noise_std``).
+OU_THETA = 0.2
+OU_DT = 1e-2
+
+
+def check_continuous_action_space(action_space: spaces.Space, algo: str) -> None:
+    """Raise a clear ``ValueError`` unless ``action_space`` is a bounded ``Box``.
+
+    DDPG's actor ends in ``tanh`` and SB3 rescales its output to the box, so the
+    bounds must be finite.
+
+    :param action_space: the (per-agent or joint) action space the algorithm acts in
+    :param algo: algorithm name, for the message
+    :raises ValueError: on a non-Box or unbounded Box space
+    """
+    if not isinstance(action_space, spaces.Box):
+        raise ValueError(
+            f"{algo} needs a continuous Box action space, got {action_space} ({type(action_space).__name__}); "
+            "for discrete actions use SB3's DQN"
+        )
+    if not (np.all(np.isfinite(action_space.low)) and np.all(np.isfinite(action_space.high))):
+        raise ValueError(
+            f"{algo} squashes actions with tanh into the action box and needs finite bounds, got {action_space}"
+        )
+
+
+def check_noise(noise_type: str | None, noise_std: float) -> None:
+    """Raise a clear ``ValueError`` on an unknown ``noise_type`` or a negative ``noise_std``.
+
+    :param noise_type: one of :data:`NOISE_TYPES` or ``None``
+    :param noise_std: standard deviation of the noise
+    """
+    if noise_type is not None and noise_type not in NOISE_TYPES:
+        raise ValueError(f"unknown noise_type {noise_type!r}; valid noise types: {list(NOISE_TYPES)} or None")
+    if noise_std < 0:
+        raise ValueError(f"noise_std must be >= 0, got {noise_std!r}")
+
+
+def make_action_noise(
+    noise_type: str | None, noise_std: float, action_space: spaces.Box
+) -> ActionNoise | None:
+    """Build one index's exploration noise (SB3 vectorises it over the VecEnv indices itself).
+
+    :param noise_type: ``"ornstein-uhlenbeck"`` (temporally correlated, the paper's
+        choice for IDDPG and CDDPG), ``"normal"`` (Gaussian), or ``None`` for no noise
+    :param noise_std: standard deviation (``sigma``) of the noise in the scaled
+        ``[-1, 1]`` action space, where SB3 adds it
+    :param action_space: the action space of one VecEnv index (sets the noise's shape)
+    :return: the noise, or ``None`` when ``noise_type`` is ``None``
+    :raises ValueError: unknown ``noise_type`` or negative ``noise_std``
+    """
+    check_noise(noise_type, noise_std)
+    if noise_type is None:
+        return None
+    mean = np.zeros(action_space.shape, dtype=np.float32)
+    sigma = np.full(action_space.shape, noise_std, dtype=np.float32)
+    if noise_type == "normal":
+        return NormalActionNoise(mean=mean, sigma=sigma)
+    return OrnsteinUhlenbeckActionNoise(mean=mean, sigma=sigma, theta=OU_THETA, dt=OU_DT)
+
+
+class DDPGPolicy(TD3Policy):
+    """SB3's TD3/DDPG policy whose actor may use another hidden activation than the critic.
+
+    The paper's DDPG baselines use tanh in the actor and ReLU in the critic; SB3's
+    ``TD3Policy`` has one ``activation_fn`` for both. Everything else is SB3's.
+
+    :param actor_activation_fn: hidden activation of the actor; ``None`` uses
+        ``activation_fn`` (SB3's behaviour). Takes the rest of ``TD3Policy``'s arguments.
+    """
+
+    def __init__(self, *args: Any, actor_activation_fn: type[nn.Module] | None = None, **kwargs: Any):
+        # Read by make_actor, which TD3Policy.__init__ calls.
+        self.actor_activation_fn = actor_activation_fn
+        super().__init__(*args, **kwargs)
+
+    def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> Actor:
+        actor_kwargs = self._update_features_extractor(self.actor_kwargs, features_extractor)
+        if self.actor_activation_fn is not None:
+            actor_kwargs["activation_fn"] = self.actor_activation_fn
+        return Actor(**actor_kwargs).to(self.device)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data["actor_activation_fn"] = self.actor_activation_fn
+        return data
+
+
+class _LayoutDDPG(DDPG):
+    """SB3's DDPG on one multi-agent layout, with the paper's defaults and a separate critic learning rate.
+
+    :param policy: ``"MlpPolicy"`` (:class:`DDPGPolicy`) or a ``TD3Policy`` subclass
+    :param env: a VecEnv of this class's ``layout`` or a scenario id (built with one copy)
+    :param learning_rate: actor learning rate (paper: 2.5e-5)
+    :param critic_learning_rate: critic learning rate (paper: 2.5e-4, ten times the
+        actor's); ``None`` uses ``learning_rate`` for both, as SB3 does
+    :param buffer_size: replay buffer size, in VecEnv-index transitions (paper: 5e5)
+    :param learning_starts: uniformly random VecEnv-index transitions before learning (paper: 1e4)
+    :param batch_size: minibatch size (paper: 512)
+    :param tau: soft target update coefficient (paper: 0.005)
+    :param gamma: discount factor (paper: 0.99)
+    :param train_freq: environment steps between updates; ``None``: the paper's
+        ``steps_per_update`` for this algorithm (``paper_train_freq``: IDDPG 50, CDDPG 10)
+    :param gradient_steps: gradient steps per update (the paper's reference code: 1)
+    :param action_noise: exploration noise; ``None`` builds one from ``noise_type`` and ``noise_std``
+    :param noise_type: ``"ornstein-uhlenbeck"`` (paper), ``"normal"`` or ``None`` (no
+        noise), used only when ``action_noise`` is ``None``
+    :param noise_std: sigma of the default noise in the scaled ``[-1, 1]`` action space
+    :param replay_buffer_class: replay buffer class (SB3's ``ReplayBuffer`` by default)
+    :param replay_buffer_kwargs: keyword arguments of the replay buffer
+    :param optimize_memory_usage: SB3's memory-efficient replay buffer variant
+    :param tensorboard_log: TensorBoard log folder
+    :param policy_kwargs: policy keyword arguments; the paper's ``net_arch=[256, 256]``,
+        ``activation_fn=nn.ReLU`` (critic) and ``actor_activation_fn=nn.Tanh`` are the
+        defaults, each overridable
+    :param verbose: 0 none, 1 info, 2 debug
+    :param seed: random seed (also seeds the env built from an id)
+    :param device: torch device
+    :param _init_setup_model: build the networks at construction
+    """
+
+    layout: ClassVar[str]
+    paper_train_freq: ClassVar[int]
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": DDPGPolicy}
+
+    def __init__(
+        self,
+        policy: str | type[TD3Policy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule = 2.5e-5,
+        critic_learning_rate: float | Schedule | None = 2.5e-4,
+        buffer_size: int = 500_000,
+        learning_starts: int = 10_000,
+        batch_size: int = 512,
+        tau: float = 0.005,
+        gamma: float = 0.99,
+        train_freq: int | tuple[int, str] | None = None,
+        gradient_steps: int = 1,
+        action_noise: ActionNoise | None = None,
+        noise_type: str | None = "ornstein-uhlenbeck",
+        noise_std: float = 0.15,
+        replay_buffer_class: type | None = None,
+        replay_buffer_kwargs: dict[str, Any] | None = None,
+        optimize_memory_usage: bool = False,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+    ) -> None:
+        algo = type(self).__name__
+        check_noise(noise_type, noise_std)
+        env = resolve_env(env, self.layout, algo, seed)
+        if env is not None:
+            self._check_env(env)
+            check_continuous_action_space(env.action_space, algo)
+            if action_noise is None:
+                action_noise = make_action_noise(noise_type, noise_std, env.action_space)
+        if train_freq is None:
+            train_freq = self.paper_train_freq
+        self.critic_learning_rate = critic_learning_rate
+        self.noise_type = noise_type
+        self.noise_std = noise_std
+        policy_kwargs = {"net_arch": [256, 256], "activation_fn": nn.ReLU, **dict(policy_kwargs or {})}
+        policy_class = self.policy_aliases.get(policy, policy) if isinstance(policy, str) else policy
+        if isinstance(policy_class, type) and issubclass(policy_class, DDPGPolicy):
+            policy_kwargs.setdefault("actor_activation_fn", nn.Tanh)
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            buffer_size=buffer_size,
+            learning_starts=learning_starts,
+            batch_size=batch_size,
+            tau=tau,
+            gamma=gamma,
+            train_freq=train_freq,
+            gradient_steps=gradient_steps,
+            action_noise=action_noise,
+            replay_buffer_class=replay_buffer_class,
+            replay_buffer_kwargs=replay_buffer_kwargs,
+            optimize_memory_usage=optimize_memory_usage,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            seed=seed,
+            device=device,
+            _init_setup_model=_init_setup_model,
+        )
+
+    def _check_env(self, env: Any) -> None:
+        """Refuse an env of the wrong kind (the other layout is refused by ``resolve_env``).
+
+        :param env: the resolved env
+        """
+
+    def _setup_model(self) -> None:
+        self.critic_lr_schedule = FloatSchedule(
+            self.learning_rate if self.critic_learning_rate is None else self.critic_learning_rate
+        )
+        super()._setup_model()
+        update_learning_rate(self.critic.optimizer, self.critic_lr_schedule(1.0))
+
+    def _update_learning_rate(self, optimizers: list[th.optim.Optimizer] | th.optim.Optimizer) -> None:
+        """Set the actor's optimizer to ``learning_rate`` and the critic's to ``critic_learning_rate``.
+
+        :param optimizers: the optimizers DDPG's ``train`` passes (actor's and critic's)
+        """
+        progress = self._current_progress_remaining
+        actor_lr, critic_lr = self.lr_schedule(progress), self.critic_lr_schedule(progress)
+        self.logger.record("train/learning_rate", actor_lr)
+        self.logger.record("train/critic_learning_rate", critic_lr)
+        for optimizer in optimizers if isinstance(optimizers, list) else [optimizers]:
+            update_learning_rate(optimizer, critic_lr if optimizer is self.critic.optimizer else actor_lr)
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "critic_lr_schedule"]
+
+
+class IDDPG(_LayoutDDPG):
+    """Independent DDPG: SB3's ``DDPG`` on the agents layout.
+
+    One actor and one critic shared by all agents (SB3's DDPG has one network
+    over all VecEnv indices), each agent learning from its own observation,
+    action and reward. Takes :class:`_LayoutDDPG`'s arguments, whose defaults are the
+    paper's 2A2L / 5A5L values (``train_freq`` 50, the paper's ``steps_per_update``).
+
+    On the agents layout SB3 counts one timestep per VecEnv index, i.e. per agent:
+    ``learn(total_timesteps)`` runs ``total_timesteps / n_agents`` environment steps,
+    ``learning_starts`` and ``buffer_size`` count agent transitions too, while
+    ``train_freq`` and ``gradient_steps`` count environment steps (one gradient
+    step then updates on ``batch_size`` agent transitions).
+    """
+
+    layout = "agents"
+    paper_train_freq = 50
+
+    def _check_env(self, env: Any) -> None:
+        if getattr(env, "n_agents", None) is None or getattr(env, "layout", None) != "agents":
+            raise ValueError(
+                f"{type(self).__name__} needs a multi-agent VecEnv with the agents layout "
+                f"(sb3_mqf.envs.make_vec_env(env_id, layout='agents')), got {env!r}"
+            )
+
+
+class CDDPG(_LayoutDDPG):
+    """Centralised DDPG: SB3's ``DDPG`` on the central layout.
+
+    One actor over the concatenated observations that outputs the joint action,
+    and one critic of the team reward. Takes :class:`_LayoutDDPG`'s arguments;
+    ``env`` is a central-layout VecEnv (``make_vec_env(id, layout="central")``), a
+    scenario id, or any single-agent env (where DDPG runs as is). The paper's
+    ``steps_per_update`` for CDDPG is 10, the default ``train_freq``.
+    """
+
+    layout = "central"
+    paper_train_freq = 10

@@ -1,0 +1,246 @@
+"""MADDPG policy: decentralised deterministic actors and one centralised critic per agent.
+
+All tensors are ``[batch, n_agents, ...]`` (joint transitions of the agents
+layout). The ``N`` actors and the ``N`` critics are each ONE batched network
+(:class:`~sb3_mqf.common.policies.CoefficientNet`: ``N`` independent MLPs whose
+layers hold ``[N, in, out]`` weights, evaluated with one ``einsum``), so acting,
+the critic update and the actor update never loop over agents. SB3's
+``td3.policies.Actor`` and ``ContinuousCritic`` are one MLP each; ``N`` of them
+would need a Python loop over agents in every forward pass, while the batched
+form is the same few lines and ``N`` times fewer kernel launches. Each member is
+an MLP like SB3's (``net_arch``, ``activation_fn``, ``nn.Linear`` initialisation;
+the actor ends in ``tanh`` as SB3's actor does).
+
+Critic input of agent ``i`` (one row of :meth:`MADDPGPolicy.critic_input`)::
+
+    [o_1, ..., o_N, a_1, ..., a_N]            # N * obs_dim + N * action_dim
+    [o_1, ..., o_N, a_1, ..., a_N, onehot(i)] # + N with share_parameters (one critic for all)
+
+Actions are in the scaled ``[-1, 1]`` space (``squash_output=True``: SB3
+rescales what :meth:`predict` returns to the env's box).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
+from torch import nn
+
+from sb3_mqf.common.policies import CoefficientNet
+from sb3_mqf.ddpg import check_continuous_action_space
+
+#: The paper's MADDPG networks: 3 hidden layers of 256 units, ReLU.
+DEFAULT_NET_ARCH = (256, 256, 256)
+
+
+def clip_grad_norm_per_member(parameters: list[nn.Parameter], max_norm: float) -> None:
+    """Clip the gradient norm of every member of batched networks separately.
+
+    The reference MADDPG clips each agent's gradient to norm 0.5 on its own; the
+    parameters of :class:`CoefficientNet` stack the members along dimension 0, so
+    the norm is taken over the other dimensions and each member is rescaled alone.
+
+    :param parameters: parameters of one or more ``CoefficientNet`` of equal ``n_members``
+    :param max_norm: largest gradient norm of one member
+    """
+    grads = [p.grad for p in parameters if p.grad is not None]
+    if not grads:
+        return
+    squares = th.stack([g.pow(2).reshape(g.shape[0], -1).sum(dim=1) for g in grads]).sum(dim=0)  # [members]
+    scale = (max_norm / (squares.sqrt() + 1e-6)).clamp(max=1.0)
+    for g in grads:
+        g.mul_(scale.reshape(-1, *([1] * (g.dim() - 1))))
+
+
+class MADDPGPolicy(BasePolicy):
+    """Actors, centralised critics and their target copies for ``n_agents`` homogeneous agents.
+
+    :param observation_space: one agent's observation space (the agents layout's)
+    :param action_space: one agent's (bounded Box) action space
+    :param lr_schedule: learning rate schedule of the actors (the algorithm sets the critics' own)
+    :param net_arch: hidden layers of every actor and critic (paper: 3 x 256)
+    :param activation_fn: hidden activation of actors and critics (paper: ReLU)
+    :param n_agents: agents of one copy; observations arrive ``n_agents`` rows at a time
+    :param share_parameters: one actor and one critic for all agents (the critic is then
+        told whose value it estimates by a one-hot agent id), or one of each per agent
+        (``False``, the paper's MADDPG)
+    :param agent_id: append a one-hot agent id to each actor's observation (lets shared
+        actors behave differently)
+    :param optimizer_class: optimizer of actors and critics
+    :param optimizer_kwargs: optimizer keyword arguments besides the learning rate
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Box,
+        action_space: spaces.Box,
+        lr_schedule: Schedule,
+        net_arch: list[int] | None = None,
+        activation_fn: type[nn.Module] = nn.ReLU,
+        n_agents: int = 1,
+        share_parameters: bool = False,
+        agent_id: bool = False,
+        optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
+        optimizer_kwargs: dict[str, Any] | None = None,
+    ):
+        check_continuous_action_space(action_space, "MADDPG")
+        super().__init__(
+            observation_space,
+            action_space,
+            optimizer_class=optimizer_class,
+            optimizer_kwargs=optimizer_kwargs,
+            squash_output=True,
+        )
+        if not isinstance(n_agents, int) or n_agents < 1:
+            raise ValueError(f"n_agents must be an integer >= 1, got {n_agents!r}")
+        self.net_arch = list(DEFAULT_NET_ARCH if net_arch is None else net_arch)
+        self.activation_fn = activation_fn
+        self.n_agents = n_agents
+        self.share_parameters = share_parameters
+        self.agent_id = agent_id
+        self.obs_dim = int(np.prod(observation_space.shape))
+        self.action_dim = int(np.prod(action_space.shape))
+        self._build(lr_schedule)
+
+    @property
+    def n_members(self) -> int:
+        """Networks per role: 1 with shared parameters, else one per agent."""
+        return 1 if self.share_parameters else self.n_agents
+
+    @property
+    def critic_in_dim(self) -> int:
+        """Size of one critic input: ``N * obs_dim + N * action_dim`` (``+ N`` for a shared critic)."""
+        n = self.n_agents
+        return n * self.obs_dim + n * self.action_dim + (n if self.share_parameters else 0)
+
+    def _make_actor(self) -> CoefficientNet:
+        in_dim = self.obs_dim + (self.n_agents if self.agent_id else 0)
+        return CoefficientNet(in_dim, self.action_dim, self.net_arch, self.activation_fn, self.n_members)
+
+    def _make_critic(self) -> CoefficientNet:
+        return CoefficientNet(self.critic_in_dim, 1, self.net_arch, self.activation_fn, self.n_members)
+
+    def _build(self, lr_schedule: Schedule) -> None:
+        self.actor, self.actor_target = self._make_actor(), self._make_actor()
+        self.critic, self.critic_target = self._make_critic(), self._make_critic()
+        for net, target in ((self.actor, self.actor_target), (self.critic, self.critic_target)):
+            target.load_state_dict(net.state_dict())
+            target.requires_grad_(False)
+            target.train(False)
+        lr = lr_schedule(1)
+        self.actor_optimizer = self.optimizer_class(self.actor.parameters(), lr=lr, **self.optimizer_kwargs)
+        self.critic_optimizer = self.optimizer_class(self.critic.parameters(), lr=lr, **self.optimizer_kwargs)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(
+            net_arch=self.net_arch,
+            activation_fn=self.activation_fn,
+            n_agents=self.n_agents,
+            share_parameters=self.share_parameters,
+            agent_id=self.agent_id,
+            lr_schedule=self._dummy_schedule,
+            optimizer_class=self.optimizer_class,
+            optimizer_kwargs=self.optimizer_kwargs,
+        )
+        return data
+
+    # -- networks ------------------------------------------------------------
+
+    def _ids(self, batch: int, like: th.Tensor) -> th.Tensor:
+        """One-hot agent ids ``[batch, N, N]``."""
+        return th.eye(self.n_agents, device=like.device, dtype=like.dtype).expand(batch, -1, -1)
+
+    def _members(self, net: CoefficientNet, x: th.Tensor) -> th.Tensor:
+        """Apply ``net`` to per-agent rows ``x`` ``[B, N, in]``: member ``i`` gets row ``i`` (or all rows if shared)."""
+        if self.share_parameters:  # agents are batch rows of the single member
+            return net(x.unsqueeze(-2)).squeeze(-2)
+        return net(x)
+
+    def actions(self, obs: th.Tensor, target: bool = False) -> th.Tensor:
+        """Every agent's deterministic action ``mu_i(o_i)`` in ``[-1, 1]``, ``[B, N, action_dim]``.
+
+        :param obs: observations ``[B, N, obs_dim]`` (or anything reshapeable to it)
+        :param target: use the target actors
+        """
+        batch = obs.shape[0]
+        x = obs.reshape(batch, self.n_agents, self.obs_dim).float()
+        if self.agent_id:
+            x = th.cat([x, self._ids(batch, x)], dim=-1)
+        return th.tanh(self._members(self.actor_target if target else self.actor, x))
+
+    def critic_input(self, obs: th.Tensor, joint_actions: th.Tensor) -> th.Tensor:
+        """The input of every agent's critic, ``[B, N, critic_in_dim]``; row ``i`` is critic ``i``'s.
+
+        :param obs: observations ``[B, N, obs_dim]``; every critic sees all of them
+        :param joint_actions: ``[B, N, action_dim]`` (one joint action for all critics) or
+            ``[B, N, N, action_dim]`` (critic ``i`` gets the joint action ``joint_actions[:, i]``)
+        :return: rows ``[o_1..o_N, a_1..a_N]`` (plus ``onehot(i)`` for a shared critic)
+        """
+        batch, n = obs.shape[0], self.n_agents
+        states = obs.reshape(batch, 1, n * self.obs_dim).float().expand(batch, n, -1)
+        if joint_actions.dim() == 3:
+            acts = joint_actions.reshape(batch, 1, n * self.action_dim).float().expand(batch, n, -1)
+        else:
+            acts = joint_actions.reshape(batch, n, n * self.action_dim).float()
+        parts = [states, acts]
+        if self.share_parameters:
+            parts.append(self._ids(batch, states))
+        return th.cat(parts, dim=-1)
+
+    def q_values(self, obs: th.Tensor, joint_actions: th.Tensor, target: bool = False) -> th.Tensor:
+        """``Q_i(o_1..o_N, a_1..a_N)`` of every agent's critic, ``[B, N]``.
+
+        :param obs: observations ``[B, N, obs_dim]``
+        :param joint_actions: scaled joint actions, see :meth:`critic_input`
+        :param target: use the target critics
+        """
+        net = self.critic_target if target else self.critic
+        return self._members(net, self.critic_input(obs, joint_actions)).squeeze(-1)
+
+    def actor_losses(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """Each agent's deterministic policy-gradient loss ``-E[Q_i(o, a_1..mu_i(o_i)..a_N)]``, ``[N]``.
+
+        Critic ``i`` gets the replayed joint action with agent ``i``'s action replaced by
+        ``mu_i(o_i)``; the other agents' actions stay the replayed ones, so loss ``i``
+        depends on actor ``i`` only (with separate actors, its gradient reaches no other actor).
+
+        :param obs: observations ``[B, N, obs_dim]``
+        :param actions: replayed scaled actions ``[B, N, action_dim]``
+        """
+        n = self.n_agents
+        mu = self.actions(obs)  # [B, N, d]
+        own = th.eye(n, dtype=th.bool, device=mu.device).reshape(1, n, n, 1)  # [1, critic, agent, 1]
+        joint = th.where(own, mu.unsqueeze(1), actions.float().unsqueeze(1))  # [B, critic, agent, d]
+        return -self.q_values(obs, joint).mean(dim=0)
+
+    # -- acting ----------------------------------------------------------------
+
+    def forward(self, obs: th.Tensor, deterministic: bool = True) -> th.Tensor:
+        return self._predict(obs, deterministic=deterministic)
+
+    def _predict(self, observation: PyTorchObs, deterministic: bool = True) -> th.Tensor:
+        """Scaled actions of copy-major observation rows (``n_agents`` consecutive rows per copy).
+
+        The actors are deterministic; exploration noise is added by the algorithm.
+        """
+        obs = observation.reshape(-1, self.obs_dim)  # type: ignore[union-attr]
+        if obs.shape[0] % self.n_agents:
+            raise ValueError(
+                f"this policy acts for {self.n_agents} agents at once: expected a multiple of {self.n_agents} "
+                f"observation rows (copy-major, as the agents layout gives them), got {obs.shape[0]}"
+            )
+        return self.actions(obs.reshape(-1, self.n_agents, self.obs_dim)).reshape(-1, self.action_dim)
+
+    def set_training_mode(self, mode: bool) -> None:
+        self.actor.train(mode)
+        self.critic.train(mode)
+        self.training = mode
+
+
+MlpPolicy = MADDPGPolicy
