@@ -1,0 +1,127 @@
+# CDDPG (SB3 DDPG on the central layout)
+# Hyperparameters of the paper's appendix tables, rl-baselines3-zoo format.
+#
+# Appendix: gamma 0.99, learning starts 10 000, buffer 5e5, batch 512, Adam, actor lr 2.5e-5,
+# critic lr 2.5e-4, tau 0.005, 2 x 256, actor tanh, critic ReLU, Ornstein-Uhlenbeck noise.
+# Learning rates: SB3's DDPG has one learning_rate; sb3_mqf's IDDPG/CDDPG take
+# learning_rate for the ACTOR and critic_learning_rate for the CRITIC, so both of the
+# paper's values are used as given. Activations: activation_fn is the critic's (and
+# SB3's default for both), actor_activation_fn the actor's.
+# OU noise: the appendix gives no sigma; noise_std 0.15 with the reference code's
+# theta 0.2, dt 0.01 (sb3_mqf.ddpg.make_action_noise). steps_per_update = train_freq.
+#
+# Counting convention: n_timesteps, learning_starts and buffer_size count
+# ENVIRONMENT steps (one step of all agents), as the paper reports them; so do
+# sb3-mqf train's --eval-freq and --save-freq. On the agents layout (IQF, MQF,
+# IDDPG, MADDPG) SB3 counts one timestep per agent, so the pipeline multiplies
+# these counts by the number of agents (sb3_mqf.zoo.hyperparams.to_sb3_timesteps)
+# and writes both numbers into the run's config.yml. train_freq and
+# gradient_steps count environment steps in both.
+#
+# n_timesteps = the appendix's max_episode x episode length (50 steps for the
+# particle scenarios; 500 for the walker legs, where an episode also ends at a
+# fall, so the paper's budget in steps was at most this). The appendix's
+# nb_runs is the number of seeds: --seeds 0 1 2 ... (listed per entry below).
+
+
+LandmarkCapture-2A2L-v0:  # 2A2L: 10000 episodes x 50 steps, 5 runs
+  n_timesteps: 500000
+  policy: MlpPolicy
+  n_envs: 1
+  learning_rate: 2.5e-5  # actor
+  critic_learning_rate: 2.5e-4
+  buffer_size: 500000
+  learning_starts: 10000
+  batch_size: 512
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 10
+  gradient_steps: 1
+  noise_type: ornstein-uhlenbeck
+  noise_std: 0.15
+  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, actor_activation_fn=nn.Tanh)"
+
+LandmarkCapture-5A5L-v0:  # 5A5L: 10000 episodes x 50 steps, 5 runs
+  n_timesteps: 500000
+  policy: MlpPolicy
+  n_envs: 1
+  learning_rate: 2.5e-5  # actor
+  critic_learning_rate: 2.5e-4
+  buffer_size: 500000
+  learning_starts: 10000
+  batch_size: 512
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 10
+  gradient_steps: 1
+  noise_type: ornstein-uhlenbeck
+  noise_std: 0.15
+  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, actor_activation_fn=nn.Tanh)"
+
+PredatorPrey-SPP-v0:  # S-PP: 120000 episodes x 50 steps, 3 runs
+  n_timesteps: 6000000
+  policy: MlpPolicy
+  n_envs: 1
+  learning_rate: 2.5e-5  # actor
+  critic_learning_rate: 2.5e-4
+  buffer_size: 500000
+  learning_starts: 10000
+  batch_size: 512
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 10
+  gradient_steps: 1
+  noise_type: ornstein-uhlenbeck
+  noise_std: 0.15
+  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, actor_activation_fn=nn.Tanh)"
+
+PredatorPrey-ICPP-v0:  # IC-PP: 40000 episodes x 50 steps, 3 runs
+  n_timesteps: 2000000
+  policy: MlpPolicy
+  n_envs: 1
+  learning_rate: 2.5e-5  # actor
+  critic_learning_rate: 2.5e-4
+  buffer_size: 500000
+  learning_starts: 10000
+  batch_size: 512
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 50
+  gradient_steps: 1
+  noise_type: ornstein-uhlenbeck
+  noise_std: 0.15
+  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, actor_activation_fn=nn.Tanh)"
+
+MultiWalkerLegs-2A1W-v0:  # 2A1W: 20000 episodes x 500 steps, 10 runs
+  n_timesteps: 10000000
+  policy: MlpPolicy
+  n_envs: 1
+  learning_rate: 2.5e-5  # actor
+  critic_learning_rate: 2.5e-4
+  buffer_size: 500000
+  learning_starts: 10000
+  batch_size: 512
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 10
+  gradient_steps: 1
+  noise_type: ornstein-uhlenbeck
+  noise_std: 0.15
+  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, actor_activation_fn=nn.Tanh)"
+
+MultiWalkerLegs-4A2W-v0:  # 4A2W: 30000 episodes x 500 steps, 5 runs
+  n_timesteps: 15000000
+  policy: MlpPolicy
+  n_envs: 1
+  learning_rate: 2.5e-5  # actor
+  critic_learning_rate: 2.5e-4
+  buffer_size: 500000
+  learning_starts: 10000
+  batch_size: 512
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 10
+  gradient_steps: 1
+  noise_type: ornstein-uhlenbeck
+  noise_std: 0.15
+  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, actor_activation_fn=nn.Tanh)"

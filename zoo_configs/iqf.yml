@@ -1,0 +1,134 @@
+# IQF (independent Q-functionals, agents layout)
+# Hyperparameters of the paper's appendix tables, rl-baselines3-zoo format.
+#
+# Common to all scenarios (appendix): gamma 0.99, learning starts 10 000 steps, buffer 5e5,
+# batch 512, Adam lr 1e-3, 256 units, tanh, polynomial basis of rank 2, uniform action
+# sampling, one update (gradient step) every steps_per_update (= train_freq) steps.
+# e-greedy: the appendix gives no schedule; we use DQN's (1.0 -> 0.05 over the first 10%).
+# gaussian: N(0, 0.1) noise on the greedy action (the paper's Algorithm 1), epsilon off.
+#
+# Counting convention: n_timesteps, learning_starts and buffer_size count
+# ENVIRONMENT steps (one step of all agents), as the paper reports them; so do
+# sb3-mqf train's --eval-freq and --save-freq. On the agents layout (IQF, MQF,
+# IDDPG, MADDPG) SB3 counts one timestep per agent, so the pipeline multiplies
+# these counts by the number of agents (sb3_mqf.zoo.hyperparams.to_sb3_timesteps)
+# and writes both numbers into the run's config.yml. train_freq and
+# gradient_steps count environment steps in both.
+#
+# n_timesteps = the appendix's max_episode x episode length (50 steps for the
+# particle scenarios; 500 for the walker legs, where an episode also ends at a
+# fall, so the paper's budget in steps was at most this). The appendix's
+# nb_runs is the number of seeds: --seeds 0 1 2 ... (listed per entry below).
+
+
+LandmarkCapture-2A2L-v0:  # 2A2L: 10000 episodes x 50 steps, 5 runs
+  n_timesteps: 500000
+  policy: MlpQFunctional
+  n_envs: 1
+  share_parameters: false  # one coefficient network per agent, as the paper
+  learning_rate: 1.0e-3
+  buffer_size: 500000
+  learning_starts: 10000
+  batch_size: 512
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 1
+  gradient_steps: 1
+  exploration_initial_eps: 1.0
+  exploration_final_eps: 0.05
+  exploration_fraction: 0.1
+  policy_kwargs: "dict(net_arch=[256, 256, 256], activation_fn=nn.Tanh, basis='polynomial', rank=2, n_action_samples=1000)"
+
+LandmarkCapture-5A5L-v0:  # 5A5L: 10000 episodes x 50 steps, 5 runs
+  n_timesteps: 500000
+  policy: MlpQFunctional
+  n_envs: 1
+  share_parameters: false  # one coefficient network per agent, as the paper
+  learning_rate: 1.0e-3
+  buffer_size: 500000
+  learning_starts: 10000
+  batch_size: 512
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 1
+  gradient_steps: 1
+  exploration_initial_eps: 1.0
+  exploration_final_eps: 0.05
+  exploration_fraction: 0.1
+  policy_kwargs: "dict(net_arch=[256, 256, 256], activation_fn=nn.Tanh, basis='polynomial', rank=2, n_action_samples=1000)"
+
+PredatorPrey-SPP-v0:  # S-PP: 120000 episodes x 50 steps, 3 runs
+  n_timesteps: 6000000
+  policy: MlpQFunctional
+  n_envs: 1
+  share_parameters: false  # one coefficient network per agent, as the paper
+  learning_rate: 1.0e-3
+  buffer_size: 500000
+  learning_starts: 10000
+  batch_size: 512
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 50
+  gradient_steps: 1
+  noise_type: normal
+  noise_std: 0.1
+  exploration_initial_eps: 0.0
+  exploration_final_eps: 0.0
+  policy_kwargs: "dict(net_arch=[256, 256, 256], activation_fn=nn.Tanh, basis='polynomial', rank=2, n_action_samples=1000)"
+
+PredatorPrey-ICPP-v0:  # IC-PP: 40000 episodes x 50 steps, 3 runs
+  n_timesteps: 2000000
+  policy: MlpQFunctional
+  n_envs: 1
+  share_parameters: false  # one coefficient network per agent, as the paper
+  learning_rate: 1.0e-3
+  buffer_size: 500000
+  learning_starts: 10000
+  batch_size: 512
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 50
+  gradient_steps: 1
+  noise_type: normal
+  noise_std: 0.1
+  exploration_initial_eps: 0.0
+  exploration_final_eps: 0.0
+  policy_kwargs: "dict(net_arch=[256, 256, 256], activation_fn=nn.Tanh, basis='polynomial', rank=2, n_action_samples=1000)"
+
+MultiWalkerLegs-2A1W-v0:  # 2A1W: 20000 episodes x 500 steps, 10 runs
+  n_timesteps: 10000000
+  policy: MlpQFunctional
+  n_envs: 1
+  share_parameters: false  # one coefficient network per agent, as the paper
+  learning_rate: 1.0e-3
+  buffer_size: 500000
+  learning_starts: 10000
+  batch_size: 512
+  tau: 0.01
+  gamma: 0.99
+  train_freq: 50
+  gradient_steps: 1
+  noise_type: normal
+  noise_std: 0.1
+  exploration_initial_eps: 0.0
+  exploration_final_eps: 0.0
+  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.Tanh, basis='polynomial', rank=2, n_action_samples=10000)"
+
+MultiWalkerLegs-4A2W-v0:  # 4A2W: 30000 episodes x 500 steps, 5 runs
+  n_timesteps: 15000000
+  policy: MlpQFunctional
+  n_envs: 1
+  share_parameters: false  # one coefficient network per agent, as the paper
+  learning_rate: 1.0e-3
+  buffer_size: 500000
+  learning_starts: 10000
+  batch_size: 512
+  tau: 0.01
+  gamma: 0.99
+  train_freq: 50
+  gradient_steps: 1
+  noise_type: normal
+  noise_std: 0.1
+  exploration_initial_eps: 0.0
+  exploration_final_eps: 0.0
+  policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.Tanh, basis='polynomial', rank=2, n_action_samples=10000)"
