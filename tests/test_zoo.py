@@ -1,0 +1,287 @@
+"""The experiment pipeline: YAML entries, overrides, the counting convention and the CLI end to end."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from stable_baselines3.common.callbacks import BaseCallback
+
+from sb3_mqf.zoo.algos import ALGOS
+from sb3_mqf.zoo.cli import main
+from sb3_mqf.zoo.errors import ZooError
+from sb3_mqf.zoo.hyperparams import CONFIG_DIR, parse_overrides, safe_eval, to_sb3_timesteps
+from sb3_mqf.zoo.stats import mean_ci, t_quantile
+from sb3_mqf.zoo.train import build_model, make_envs, prepare
+
+ENV = "LandmarkCapture-2A2L-v0"
+#: A tiny MQF: 16-unit coefficient net, 32 sampled actions, learning after 50 env steps.
+TINY = [
+    "learning_starts:50",
+    "buffer_size:2000",
+    "batch_size:32",
+    "policy_kwargs:dict(net_arch=[16], n_action_samples=32)",
+]
+TRAIN = [
+    "train",
+    "--algo",
+    "mqf",
+    "--env",
+    ENV,
+    "--eval-freq",
+    "100",
+    "--eval-episodes",
+    "2",
+    "--verbose",
+    "0",
+]
+
+
+def _entries() -> list[tuple[str, str]]:
+    out = []
+    for path in sorted(CONFIG_DIR.glob("*.yml")):
+        out += [(path.stem, env_id) for env_id in yaml.safe_load(path.read_text())]
+    return out
+
+
+def test_every_algorithm_has_a_yaml_with_all_scenarios():
+    from sb3_mqf.envs.registry import ENV_IDS
+
+    entries = _entries()
+    for algo in ALGOS:
+        envs = {e for a, e in entries if a == algo}
+        assert envs == ({"Pendulum-v1"} if algo == "qf" else set(ENV_IDS)), algo
+
+
+@pytest.mark.parametrize(("algo", "env_id"), _entries())
+def test_yaml_entry_builds_model_and_env(algo, env_id):
+    hyperparams, _ = prepare(algo, env_id, ["buffer_size:1000"])
+    venv, eval_env, factor = make_envs(algo, env_id, hyperparams, seed=0)
+    try:
+        model = build_model(algo, hyperparams, venv, factor, seed=0, device="cpu")
+        assert factor == (venv.n_agents if getattr(venv, "layout", None) == "agents" else 1)
+        # The YAML counts environment steps; SB3 gets them times the agents on the agents layout.
+        assert model.learning_starts == hyperparams["learning_starts"] * factor
+        assert model.buffer_size == 1000 * factor
+        assert model.gamma == hyperparams["gamma"] and model.tau == hyperparams["tau"]
+        assert model.train_freq.frequency == hyperparams["train_freq"]
+        if "mixer" in hyperparams:
+            assert model.policy.mixer is not None
+        if algo.startswith("maddpg"):
+            assert model.reward == ("team" if algo == "maddpg_team" else "individual")
+        if "critic_learning_rate" in hyperparams:
+            assert model.critic_learning_rate == hyperparams["critic_learning_rate"]
+    finally:
+        venv.close()
+        eval_env.close()
+
+
+def test_paper_values_in_yamls():
+    """Spot checks against the appendix: budgets, update periods, action samples, DDPG learning rates."""
+    mqf = yaml.safe_load((CONFIG_DIR / "mqf.yml").read_text())
+    assert mqf["PredatorPrey-SPP-v0"]["n_timesteps"] == 120_000 * 50
+    assert mqf["MultiWalkerLegs-4A2W-v0"]["n_timesteps"] == 30_000 * 500
+    assert mqf["PredatorPrey-ICPP-v0"]["train_freq"] == 50 and mqf[ENV]["train_freq"] == 1
+    assert "n_action_samples=10000" in mqf["MultiWalkerLegs-2A1W-v0"]["policy_kwargs"]
+    assert yaml.safe_load((CONFIG_DIR / "mqf_qmix.yml").read_text())[ENV]["mixer"] == "qmix"
+    iddpg = yaml.safe_load((CONFIG_DIR / "iddpg.yml").read_text())
+    assert iddpg[ENV]["learning_rate"] == 2.5e-5 and iddpg[ENV]["critic_learning_rate"] == 2.5e-4
+    assert iddpg["PredatorPrey-ICPP-v0"]["train_freq"] == 10
+    cddpg = yaml.safe_load((CONFIG_DIR / "cddpg.yml").read_text())
+    assert cddpg["PredatorPrey-ICPP-v0"]["train_freq"] == 50 and cddpg[ENV]["train_freq"] == 10
+    maddpg = yaml.safe_load((CONFIG_DIR / "maddpg_team.yml").read_text())
+    assert maddpg["MultiWalkerLegs-2A1W-v0"]["critic_learning_rate"] == 1e-2
+
+
+def test_parse_overrides():
+    parsed = parse_overrides(
+        [
+            "learning_rate:0.01",
+            "mixer=qmix",
+            "train_freq:=(1, 'episode')",
+            "share_parameters:true",
+            "learning_starts:1e3",
+            "policy_kwargs:dict(net_arch=[64], activation_fn=nn.ReLU)",
+            "learning_rate2:lin_1e-3",
+        ]
+    )
+    assert parsed["learning_rate"] == 0.01
+    assert parsed["mixer"] == "qmix"
+    assert parsed["train_freq"] == (1, "episode")
+    assert parsed["share_parameters"] is True
+    assert parsed["learning_starts"] == 1000.0
+    assert parsed["policy_kwargs"] == "dict(net_arch=[64], activation_fn=nn.ReLU)"  # kept as written
+    assert parsed["learning_rate2"] == "lin_1e-3"
+    for bad in ["learning_rate", "=3", "policy_kwargs:dict(net_arch=[64]", "x:[1, 2", "policy_kwargs:3"]:
+        with pytest.raises(ZooError, match="malformed --hyperparams entry|policy_kwargs"):
+            parse_overrides([bad])
+
+
+def test_safe_eval_runs_no_code():
+    import torch.nn as nn
+
+    assert safe_eval("dict(net_arch=[64, 64], activation_fn=nn.Tanh)") == {
+        "net_arch": [64, 64],
+        "activation_fn": nn.Tanh,
+    }
+    assert safe_eval("-2 * 1e-3") == pytest.approx(-2e-3)
+    for bad in ["__import__('os').system('true')", "open('x')", "nn.Module.__subclasses__()", "th.load"]:
+        with pytest.raises(ValueError):
+            safe_eval(bad)
+
+
+def test_counting_convention_and_lin_schedule():
+    assert to_sb3_timesteps({"n_timesteps": 500_000, "eval_freq": 10_000, "save_freq": None}, 5) == {
+        "n_timesteps": 2_500_000,
+        "eval_freq": 50_000,
+        "save_freq": None,
+    }
+    hyperparams, _ = prepare("mqf", ENV, ["learning_rate:lin_1e-3", "buffer_size:100"])
+    venv, eval_env, factor = make_envs("mqf", ENV, hyperparams, seed=0)
+    model = build_model("mqf", hyperparams, venv, factor, seed=0, device="cpu")
+    assert model.lr_schedule(1.0) == pytest.approx(1e-3) and model.lr_schedule(0.5) == pytest.approx(5e-4)
+    venv.close()
+    eval_env.close()
+
+
+def test_t_quantile_and_ci():
+    for df, expected in [(1, 12.7062), (2, 4.3027), (4, 2.7764), (30, 2.0423), (10_000, 1.9602)]:
+        assert t_quantile(0.975, df) == pytest.approx(expected, abs=2e-4)
+    mean, half, n = mean_ci([1.0, 2.0, 3.0])
+    assert (mean, n) == (2.0, 3) and half == pytest.approx(4.3027 * 1.0 / np.sqrt(3), rel=1e-4)
+
+
+def test_cli_end_to_end(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main([*TRAIN, "-n", "300", "--seeds", "0", "1", "--hyperparams", *TINY]) == 0
+    runs = [Path("logs/mqf") / f"{ENV}_{i}" for i in (1, 2)]
+    for seed, run in enumerate(runs):
+        for name in [f"{ENV}.zip", "config.yml", "evaluations.npz", "evaluations.csv", "0.monitor.csv"]:
+            assert (run / name).is_file(), name
+        config = yaml.safe_load((run / "config.yml").read_text())
+        assert config["seed"] == seed and config["label"] == "MQF" and config["timestep_factor"] == 2
+        assert config["timesteps"]["env_steps"]["n_timesteps"] == 300
+        assert config["timesteps"]["sb3_timesteps"] == {
+            "n_timesteps": 600,
+            "learning_starts": 100,
+            "buffer_size": 4000,
+            "eval_freq": 200,
+            "save_freq": None,
+        }
+        with np.load(run / "evaluations.npz") as data:
+            assert data["timesteps"].tolist() == [100, 200, 300]  # environment steps
+            assert data["sb3_timesteps"].tolist() == [200, 400, 600]
+            assert data["results"].shape == (3, 2) and data["success"].shape == (3, 2)
+            assert set(np.unique(data["success"])) <= {0.0, 1.0}
+            assert np.all(data["ep_lengths"] == 50)
+            csv_rows = (run / "evaluations.csv").read_text().splitlines()
+            assert csv_rows[0].startswith("timesteps,sb3_timesteps,reward_mean")
+            assert float(csv_rows[-1].split(",")[2]) == pytest.approx(data["results"][-1].mean(), rel=1e-4)
+    last_evals = [float(np.load(run / "evaluations.npz")["results"][-1].mean()) for run in runs]
+    capsys.readouterr()
+
+    assert main(["evaluate", str(runs[0]), "-n", "4", "--gif", "ep.gif"]) == 0
+    out = capsys.readouterr().out
+    assert "team reward" in out and "success" in out and "95% CI" in out
+    final = json.loads((runs[0] / "final_evaluation.json").read_text())
+    assert final["n_episodes"] == 4 and final["metrics"]["length"]["mean"] == 50.0
+    assert Path("ep.gif").stat().st_size > 0
+
+    assert main(["plot", "--env", ENV, "-o", "curve.png"]) == 0
+    assert main(["plot", "--env", ENV, "--metric", "success", "-o", "success.png"]) == 0
+    assert Path("curve.png").read_bytes()[:4] == b"\x89PNG" and Path("success.png").stat().st_size > 0
+
+    capsys.readouterr()
+    assert main(["report", "--paper"]) == 0
+    report = capsys.readouterr().out
+    row = next(line for line in report.splitlines() if line.startswith("| MQF |"))
+    # Seed 0: the 4-episode final evaluation; seed 1: its last training-time evaluation.
+    values = [final["metrics"]["reward"]["mean"], last_evals[1]]
+    mean, half, _ = mean_ci(values)
+    assert f"{mean:.2f} ± {half:.2f} (n=2) vs 80.46 ± 0.57" in row
+    assert "| CQF | – vs 32.64 ± 4.26" in report and "Table 2" in report
+
+
+class _InterruptAt(BaseCallback):
+    """Raise KeyboardInterrupt (what Ctrl-C does) once SB3 has counted ``at`` timesteps."""
+
+    def __init__(self, at: int):
+        super().__init__()
+        self.at = at
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self.at:
+            raise KeyboardInterrupt
+        return True
+
+
+def test_interrupt_saves_model_and_resume_continues(tmp_path, monkeypatch, capsys):
+    from sb3_mqf import MQF
+
+    monkeypatch.chdir(tmp_path)
+    code = main([*TRAIN, "-n", "300", "--seed", "3", "--hyperparams", *TINY], callbacks=[_InterruptAt(300)])
+    assert code == 130
+    run = Path("logs/mqf") / f"{ENV}_1"
+    model = MQF.load(run / f"{ENV}.zip")  # the interrupted run left a loadable model
+    assert model.num_timesteps == 300  # SB3 timesteps: 150 env steps of 2 agents
+    assert (run / "checkpoint.zip").is_file() and (run / "replay_buffer.pkl").is_file()
+    with np.load(run / "evaluations.npz") as data:
+        assert data["timesteps"].tolist() == [100]
+
+    capsys.readouterr()
+    assert main(["train", "--resume", str(run), "--verbose", "0"]) == 0
+    assert "empty replay buffer" not in capsys.readouterr().err  # the buffer came back too
+    assert MQF.load(run / f"{ENV}.zip").num_timesteps == 600
+    with np.load(run / "evaluations.npz") as data:
+        assert data["timesteps"].tolist() == [100, 200, 300]
+    config = yaml.safe_load((run / "config.yml").read_text())
+    assert config["resumed"][0]["from_env_steps"] == 150 and config["seed"] == 3
+    assert not (run / "replay_buffer.pkl").exists()  # removed after a completed run
+
+    # Extending a finished run: --resume without a folder picks the latest run, -n raises the budget.
+    assert main(["train", "--algo", "mqf", "--env", ENV, "--resume", "-n", "400", "--verbose", "0"]) == 0
+    assert MQF.load(run / f"{ENV}.zip").num_timesteps == 800
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["train", "--algo", "nope", "--env", ENV], "unknown algorithm 'nope'; valid algorithms: qf, cqf"),
+        (["train", "--algo", "mqf", "--env", "Nope-v0"], "unknown env id 'Nope-v0'; valid env ids for mqf"),
+        (["train", "--algo", "qf", "--env", ENV], "qf is single-agent"),
+        (
+            ["train", "--algo", "mqf", "--env", ENV, "--hyperparams", "lr"],
+            "malformed --hyperparams entry 'lr'",
+        ),
+        (
+            ["train", "--algo", "mqf", "--env", ENV, "--hyperparams", "learnin_rate:0.1"],
+            "--hyperparams: entry 'LandmarkCapture-2A2L-v0': MQF does not take key 'learnin_rate'",
+        ),
+        (["evaluate", "."], "is not a run folder"),
+        (["train", "--resume", "."], "is not a run folder"),
+        (["plot", "--env", ENV, "-f", "nowhere"], "log folder nowhere does not exist"),
+        (["train", "--algo", "mqf"], "train needs --algo and --env"),
+        (["train", "--algo", "mqf", "--env", ENV, "-n", "x"], "invalid int value"),
+    ],
+)
+def test_bad_input_exits_with_one_line(argv, message, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert not Path("logs").exists()  # nothing was created
+
+
+def test_unknown_yaml_key_names_key_file_and_env(tmp_path, capsys):
+    conf = tmp_path / "bad.yml"
+    conf.write_text(f"{ENV}:\n  n_timesteps: 100\n  policy: MlpQFunctional\n  mixr: vdn\n")
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "--algo", "mqf", "--env", ENV, "--conf-file", str(conf), "-f", str(tmp_path / "logs")])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert f"{conf}: entry '{ENV}': MQF does not take key 'mixr'" in err and len(err.splitlines()) == 1
