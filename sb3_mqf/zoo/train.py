@@ -433,7 +433,14 @@ def _run_all(jobs: list[TrainJob], n_jobs: int, resume: bool) -> int:
         job.n_threads, job.progress = threads, False  # progress bars of parallel jobs would interleave
     # spawn, not fork: forking a process that already ran torch can deadlock its thread pools.
     with ProcessPoolExecutor(max_workers=n_jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
-        results = list(pool.map(_run_in_worker, jobs, [resume] * len(jobs)))
+        try:
+            results = list(pool.map(_run_in_worker, jobs, [resume] * len(jobs)))
+        except KeyboardInterrupt:
+            # Ctrl-C reaches the workers too (one process group); each saves its run before exiting.
+            print(
+                "\ninterrupted: running jobs save their models; continue them with --resume", file=sys.stderr
+            )
+            return INTERRUPTED
     code = 0
     for job, (status, message) in zip(jobs, results, strict=True):
         if message is not None:
