@@ -154,23 +154,25 @@ def summarise(runs: list[dict[str, Any]], algos: list[str]) -> list[dict[str, An
     return rows
 
 
-def markdown(summary: list[dict[str, Any]], reference: str) -> str:
-    """Table of the summary; time ratios are relative to ``reference`` (same run, same machine)."""
-    ref = next((r["ms_per_step"] for r in summary if r["algo"] == reference), None)
+def markdown(summary: list[dict[str, Any]], runs: list[dict[str, Any]], reference: str) -> str:
+    """Table of the summary; time ratios to ``reference`` are taken per seed (same seed block, same load), then averaged."""
+    ref_time = {r["seed"]: r["seconds_per_step"] for r in runs if r["algo"] == reference}
     steps = sorted({int(s) for r in summary for s in r["mean_return_by_step"]})
     head = (
-        "| algorithm | seeds | final return (mean +- std over seeds) | per-seed returns | ms / env step | time vs "
-        + reference
-        + " |"
+        "| algorithm | seeds | final return (mean +- std over seeds) | per-seed returns "
+        f"| ms / env step (mean; per seed) | time / {reference}'s (per-seed mean) |"
     )
     head += "".join(f" return @ {s} |" for s in steps)
     lines = [head, "|" + "---|" * (6 + len(steps))]
     for r in summary:
-        ratio = f"{r['ms_per_step'] / ref:.2f}x" if ref else "-"
+        mine = [x for x in runs if x["algo"] == r["algo"]]
+        ratios = [x["seconds_per_step"] / ref_time[x["seed"]] for x in mine if x["seed"] in ref_time]
+        ratio = f"{statistics.fmean(ratios):.2f}x" if ratios else "-"
         per_seed = ", ".join(f"{x:.0f}" for x in r["returns"])
+        per_seed_ms = ", ".join(f"{1e3 * x['seconds_per_step']:.1f}" for x in mine)
         row = (
             f"| {r['algo']} | {r['n_seeds']} | {r['return_mean']:.1f} +- {r['return_std']:.1f} | {per_seed} "
-            f"| {r['ms_per_step']:.2f} | {ratio} |"
+            f"| {r['ms_per_step']:.1f}; {per_seed_ms} | {ratio} |"
         )
         row += "".join(f" {r['mean_return_by_step'].get(str(s), float('nan')):.0f} |" for s in steps)
         lines.append(row)
@@ -187,7 +189,13 @@ def main() -> None:
     parser.add_argument("--eval-every", type=int, default=5_000, help="0: evaluate only at the end")
     parser.add_argument("--eval-episodes", type=int, default=10)
     parser.add_argument("--out", type=Path, default=Path("docs/results/bench_pendulum.json"))
+    parser.add_argument("--table-only", action="store_true", help="print the table of an existing --out JSON")
     args = parser.parse_args()
+    if args.table_only:
+        data = json.loads(args.out.read_text())
+        algos = data["meta"]["command_args"]["algos"]
+        print(markdown(data["summary"], data["runs"], reference=algos[0]))
+        return
     th.set_num_threads(1)
     meta = dict(
         command_args=vars(args) | {"out": str(args.out)},
@@ -218,7 +226,7 @@ def main() -> None:
             summary = summarise(runs, args.algos)
             args.out.write_text(json.dumps(dict(meta=meta, summary=summary, runs=runs), indent=2) + "\n")
     print()
-    print(markdown(summarise(runs, args.algos), reference=args.algos[0]))
+    print(markdown(summarise(runs, args.algos), runs, reference=args.algos[0]))
 
 
 if __name__ == "__main__":
