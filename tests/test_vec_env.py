@@ -365,3 +365,20 @@ def test_constructor_errors_and_gymnasium_ids():
     # env_kwargs go to the factory, as SB3 passes them
     venv = make_vec_env(CounterEnv, env_kwargs={"n_agents": 4}, seed=0)
     assert venv.n_agents == 4
+
+
+def test_monitor_files_with_scenario_metrics(tmp_path):
+    venv = make_vec_env("LandmarkCapture-2A2L-v0", n_envs=2, seed=0, monitor_dir=str(tmp_path))
+    venv.reset()
+    episodes = []
+    for _ in range(50):
+        _, _, _, infos = venv.step(np.zeros((venv.num_envs, 2), np.float32))
+        episodes += [info["episode"] for info in infos if "episode" in info]
+    venv.close()
+    assert len(episodes) == 2 and all("success" in ep for ep in episodes)
+    rows = []
+    for path in get_monitor_files(str(tmp_path)):
+        with open(path) as f:
+            f.readline()
+            rows += list(csv.DictReader(f))
+    assert len(rows) == 2 and set(rows[0]) == {"r", "l", "t"}

@@ -31,9 +31,16 @@ def multi_indices(action_dim: int, rank: int) -> th.Tensor:
     :param rank: maximal total degree
     :return: integer tensor of shape ``[C(rank + d, d), d]``
     """
-    indices = [k for k in itertools.product(range(rank + 1), repeat=action_dim) if sum(k) <= rank]
-    indices.sort(key=lambda k: (sum(k), tuple(-x for x in k)))
-    return th.tensor(indices, dtype=th.long).reshape(-1, action_dim)
+    # Degree by degree: a term of degree t is a multiset of t dimensions, which enumerates
+    # C(rank + d, d) terms directly (a product over (rank + 1)^d candidates would not scale with d).
+    indices = th.zeros(math.comb(rank + action_dim, action_dim), action_dim, dtype=th.long)
+    row = 0
+    for degree in range(1, rank + 1):
+        for dims in itertools.combinations_with_replacement(range(action_dim), degree):
+            row += 1
+            for j in dims:
+                indices[row, j] += 1
+    return indices
 
 
 def _factor_positions(indices: th.Tensor, rank: int) -> th.Tensor:

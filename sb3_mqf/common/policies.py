@@ -44,7 +44,7 @@ class CoefficientNet(nn.Module):
 
     SB3's ``create_mlp`` builds one MLP; twin critics and one network per agent need
     several that see different inputs, so each layer holds a stack of weights
-    ``[n_members, in, out]`` applied with one ``einsum``. ``net_arch`` and
+    ``[n_members, in, out]`` applied with one batched matrix product. ``net_arch`` and
     ``activation_fn`` mean what they mean in SB3, and each member is initialised
     like ``nn.Linear``.
 
@@ -75,14 +75,27 @@ class CoefficientNet(nn.Module):
         self.activation = activation_fn()
 
     def forward(self, x: th.Tensor) -> th.Tensor:
-        """``x``: ``[..., n_members, in_dim]`` (or ``[..., 1, in_dim]``, broadcast); returns ``[..., n_members, out_dim]``."""
-        x = x.expand(*x.shape[:-2], self.n_members, x.shape[-1])
+        """``x``: ``[..., n_members, in_dim]`` (or ``[..., 1, in_dim]``, broadcast); returns ``[..., n_members, out_dim]``.
+
+        Rows are laid out member-major once (``[n_members, rows, features]``) so every
+        layer is one contiguous ``addmm`` / ``baddbmm``.
+        """
+        lead = x.shape[:-2]
         last = len(self.weights) - 1
+        if self.n_members == 1:
+            h = x.reshape(-1, x.shape[-1])
+            for i, (weight, bias) in enumerate(zip(self.weights, self.biases, strict=True)):
+                h = th.addmm(bias[0], h, weight[0])
+                if i < last:
+                    h = self.activation(h)
+            return h.reshape(*lead, 1, h.shape[-1])
+        x = x.expand(*lead, self.n_members, x.shape[-1])
+        h = x.reshape(-1, self.n_members, x.shape[-1]).transpose(0, 1)  # [M, rows, in]
         for i, (weight, bias) in enumerate(zip(self.weights, self.biases, strict=True)):
-            x = th.einsum("...mi,mio->...mo", x, weight) + bias
+            h = th.baddbmm(bias.unsqueeze(1), h, weight)
             if i < last:
-                x = self.activation(x)
-        return x
+                h = self.activation(h)
+        return h.transpose(0, 1).reshape(*lead, self.n_members, h.shape[-1])
 
 
 class QFunctionalPolicy(BasePolicy):
@@ -221,7 +234,8 @@ class QFunctionalPolicy(BasePolicy):
         """
         actions, features = self.sampler.evaluation_set() if deterministic else self.sampler.sample()
         q = self.coefficients(obs, target) @ features.T  # [B, n_critics, n_agents, K]
-        values, best = q.min(dim=1).values.max(dim=-1)
+        q = q[:, 0] if self.n_critics == 1 else q.min(dim=1).values
+        values, best = q.max(dim=-1)
         return actions[best], values
 
     def forward(self, obs: th.Tensor, deterministic: bool = True) -> th.Tensor:

@@ -362,10 +362,10 @@ class MultiAgentVecEnv(VecEnvWrapper):
                 "l": int(self._ep_lengths[copy]),
                 "t": elapsed,
             }
+            if self._writers is not None:  # SB3's monitor columns only: r, l, t
+                self._writers[copy].write_row(dict(episode))
             infos[first]["episode"] = episode
             add_episode_metrics(infos[first], find_episode_metrics(infos[first : first + self.n_agents]))
-            if self._writers is not None:
-                self._writers[copy].write_row(dict(episode))
             self._ep_returns[copy] = 0.0
             self._ep_lengths[copy] = 0
         return obs, rewards, np.asarray(dones, dtype=bool), infos

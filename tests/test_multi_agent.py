@@ -1,0 +1,133 @@
+import numpy as np
+import pytest
+import torch as th
+from bandits import TeamQuadraticGame
+from mpe2 import simple_spread_v3
+
+from sb3_mqf import CQF, IQF, MQF
+from sb3_mqf.envs import make_vec_env
+
+
+def spread():
+    return simple_spread_v3.parallel_env(N=2, continuous_actions=True, max_cycles=25)
+
+
+@pytest.mark.parametrize("mixer", ["vdn", "qmix"])
+def test_mqf_reaches_joint_optimum_from_team_reward(mixer):
+    game = TeamQuadraticGame()
+    env = make_vec_env(TeamQuadraticGame, n_envs=4, seed=0)
+    model = MQF(
+        "MlpQFunctional",
+        env,
+        mixer=mixer,
+        learning_rate=1e-3,
+        learning_starts=400,
+        batch_size=64,
+        exploration_fraction=0.3,
+        exploration_final_eps=0.1,
+        policy_kwargs=dict(net_arch=[64, 64]),
+        share_parameters=False,
+        seed=0,
+    )
+    model.learn(6000)  # 750 environment steps per copy: 6000 agent transitions
+    actions, _ = model.predict(np.zeros((2, 2), np.float32), deterministic=True)
+    assert np.abs(actions - game.optima).max() < 0.1
+
+
+def test_mqf_target_uses_team_reward_and_mixer():
+    env = make_vec_env(TeamQuadraticGame, n_envs=2, seed=0)
+    model = MQF("MlpQFunctional", env, learning_starts=10, batch_size=8, policy_kwargs=dict(net_arch=[8]))
+    model.learn(40)
+    batch = model._agent_batch(model.replay_buffer.sample(8))
+    q_total, targets = model._predictions_and_targets(batch)
+    assert q_total.shape == (8, 1, 1) and targets.shape == (8, 1, 1)
+    # one-step episodes: every transition is terminal, so y is the team reward
+    assert th.allclose(targets[:, 0, 0], batch.rewards.sum(1))
+    assert th.allclose(
+        q_total[:, 0, 0], model.policy.q_values(batch.observations, batch.actions)[:, 0].sum(-1)
+    )
+
+
+def test_iqf_learns_from_own_rewards():
+    class OwnRewards(TeamQuadraticGame):
+        def step(self, actions):
+            out = super().step(actions)
+            for i, a in enumerate(self.possible_agents):
+                out[1][a] = -float(np.sum((np.asarray(actions[a]) - self.optima[i]) ** 2))
+            return out
+
+    env = make_vec_env(OwnRewards, n_envs=4, seed=1)
+    model = IQF(
+        "MlpQFunctional",
+        env,
+        learning_rate=1e-3,
+        learning_starts=400,
+        batch_size=64,
+        exploration_fraction=0.3,
+        exploration_final_eps=0.1,
+        agent_id=True,
+        policy_kwargs=dict(net_arch=[64, 64]),
+        seed=0,
+    )
+    model.learn(6000)
+    actions, _ = model.predict(np.zeros((2, 2), np.float32), deterministic=True)
+    assert np.abs(actions - OwnRewards().optima).max() < 0.1
+
+
+@pytest.mark.parametrize(
+    ("cls", "layout", "kwargs"),
+    [
+        (IQF, "agents", dict(share_parameters=False)),
+        (MQF, "agents", dict(mixer="vdn")),
+        (MQF, "agents", dict(mixer="qmix", agent_id=True, policy_kwargs=dict(net_arch=[32], n_critics=2))),
+        (CQF, "central", {}),
+    ],
+)
+def test_train_save_load_predict_on_simple_spread(tmp_path, cls, layout, kwargs):
+    env = make_vec_env(spread, n_envs=2, layout=layout, seed=0)
+    kwargs = {"policy_kwargs": dict(net_arch=[32]), **kwargs}
+    model = cls("MlpQFunctional", env, learning_starts=50, batch_size=32, seed=0, **kwargs)
+    model.learn(300, progress_bar=False)
+    assert model.num_timesteps >= 300 and model._n_updates > 0
+    obs = env.reset()
+    before, _ = model.predict(obs, deterministic=True)
+    assert before.shape == (env.num_envs, *env.action_space.shape)
+    model.save(tmp_path / "model")
+    loaded = cls.load(tmp_path / "model", env=env)
+    after, _ = loaded.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(before, after)
+    loaded.learn(50, reset_num_timesteps=False)  # a loaded model keeps training
+
+
+def test_progress_bar_and_callbacks():
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Count(BaseCallback):
+        calls = 0
+
+        def _on_step(self):
+            Count.calls += 1
+            return True
+
+    env = make_vec_env(spread, n_envs=1, seed=0)
+    MQF("MlpQFunctional", env, learning_starts=20, batch_size=8, policy_kwargs=dict(net_arch=[8])).learn(
+        40, callback=Count(), progress_bar=True
+    )
+    assert Count.calls == 20  # one call per environment step, 2 agents per step
+
+
+def test_cqf_warns_on_large_joint_basis():
+    env = make_vec_env(lambda: simple_spread_v3.parallel_env(N=8, continuous_actions=True), layout="central")
+    with pytest.warns(UserWarning, match=r"joint basis has \d+ terms"):
+        CQF("MlpQFunctional", env, policy_kwargs=dict(net_arch=[8], n_action_samples=10))
+
+
+def test_layout_and_mixer_errors():
+    with pytest.raises(ValueError, match="needs the 'agents' layout"):
+        MQF("MlpQFunctional", make_vec_env(spread, layout="central"))
+    with pytest.raises(ValueError, match="needs the 'central' layout"):
+        CQF("MlpQFunctional", make_vec_env(spread, layout="agents"))
+    with pytest.raises(ValueError, match="Unknown mixer 'qtran'.*vdn, qmix"):
+        MQF("MlpQFunctional", make_vec_env(spread), mixer="qtran")
+    with pytest.raises(ValueError, match="multi-agent VecEnv with the agents layout"):
+        IQF("MlpQFunctional", "Pendulum-v1")
