@@ -112,7 +112,7 @@ def _add_evaluate(sub: Any) -> None:
         "evaluate",
         help="evaluate a trained run greedily and print team reward and metrics with 95%% CIs",
         description="Greedy test episodes of a run's final model (the paper uses 10 000). Prints the mean "
-        "and the 95%% t-interval over episodes of the team reward and the scenario's metrics, and writes "
+        "and the 95% t-interval over episodes of the team reward and the scenario's metrics, and writes "
         "them to <run>/final_evaluation.json (used by `report`).",
     )
     p.add_argument("run_dir", nargs="?", default=None, help="run folder (or --algo/--env/--exp-id)")

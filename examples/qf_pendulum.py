@@ -1,6 +1,6 @@
 """Quick start: train QF on Pendulum-v1 and print a greedy evaluation.
 
-Run: ``.venv/bin/python examples/quickstart.py`` (about a minute on a laptop CPU).
+Run: ``.venv/bin/python examples/qf_pendulum.py`` (about a minute on a laptop CPU).
 """
 
 import argparse
