@@ -18,12 +18,12 @@ paper's appendix (actor 2.5e-5 with tanh, critic 2.5e-4 with ReLU, 2 x 256).
 Team episode statistics come from the layouts (``info["episode"]`` once per
 copy), so ``rollout/ep_rew_mean`` is the team return, as for the QF family.
 
-Shared by the DDPG family (MADDPG too): :func:`check_continuous_action_space`
-and :func:`make_action_noise`.
+Shared by the DDPG family (MADDPG too) and the zoo: :func:`make_action_noise`.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import numpy as np
@@ -39,6 +39,7 @@ from stable_baselines3.td3.policies import Actor, TD3Policy
 from torch import nn
 
 from sb3_mqf.common.multi_agent import resolve_env
+from sb3_mqf.common.policies import check_action_space
 
 #: Exploration noises understood by ``noise_type`` (``None``: no noise).
 NOISE_TYPES = ("ornstein-uhlenbeck", "normal")
@@ -47,27 +48,6 @@ NOISE_TYPES = ("ornstein-uhlenbeck", "normal")
 #: (the common DDPG implementation it copies: theta 0.2, dt 1e-2; sigma is ``noise_std``).
 OU_THETA = 0.2
 OU_DT = 1e-2
-
-
-def check_continuous_action_space(action_space: spaces.Space, algo: str) -> None:
-    """Raise a clear ``ValueError`` unless ``action_space`` is a bounded ``Box``.
-
-    DDPG's actor ends in ``tanh`` and SB3 rescales its output to the box, so the
-    bounds must be finite.
-
-    :param action_space: the (per-agent or joint) action space the algorithm acts in
-    :param algo: algorithm name, for the message
-    :raises ValueError: on a non-Box or unbounded Box space
-    """
-    if not isinstance(action_space, spaces.Box):
-        raise ValueError(
-            f"{algo} needs a continuous Box action space, got {action_space} ({type(action_space).__name__}); "
-            "for discrete actions use SB3's DQN"
-        )
-    if not (np.all(np.isfinite(action_space.low)) and np.all(np.isfinite(action_space.high))):
-        raise ValueError(
-            f"{algo} squashes actions with tanh into the action box and needs finite bounds, got {action_space}"
-        )
 
 
 def check_noise(noise_type: str | None, noise_std: float) -> None:
@@ -83,23 +63,23 @@ def check_noise(noise_type: str | None, noise_std: float) -> None:
 
 
 def make_action_noise(
-    noise_type: str | None, noise_std: float, action_space: spaces.Box
+    noise_type: str | None, noise_std: float | Sequence[float], action_space: spaces.Box
 ) -> ActionNoise | None:
     """Build one index's exploration noise (SB3 vectorises it over the VecEnv indices itself).
 
     :param noise_type: ``"ornstein-uhlenbeck"`` (temporally correlated, the paper's
         choice for IDDPG and CDDPG), ``"normal"`` (Gaussian), or ``None`` for no noise
     :param noise_std: standard deviation (``sigma``) of the noise in the scaled
-        ``[-1, 1]`` action space, where SB3 adds it
+        ``[-1, 1]`` action space, where SB3 adds it; one number or one per action dimension
     :param action_space: the action space of one VecEnv index (sets the noise's shape)
     :return: the noise, or ``None`` when ``noise_type`` is ``None``
     :raises ValueError: unknown ``noise_type`` or negative ``noise_std``
     """
-    check_noise(noise_type, noise_std)
+    check_noise(noise_type, float(np.min(noise_std)))
     if noise_type is None:
         return None
     mean = np.zeros(action_space.shape, dtype=np.float32)
-    sigma = np.full(action_space.shape, noise_std, dtype=np.float32)
+    sigma = np.broadcast_to(np.asarray(noise_std, dtype=np.float32), action_space.shape).copy()
     if noise_type == "normal":
         return NormalActionNoise(mean=mean, sigma=sigma)
     return OrnsteinUhlenbeckActionNoise(mean=mean, sigma=sigma, theta=OU_THETA, dt=OU_DT)
@@ -200,7 +180,7 @@ class _LayoutDDPG(DDPG):
         env = resolve_env(env, self.layout, algo, seed)
         if env is not None:
             self._check_env(env)
-            check_continuous_action_space(env.action_space, algo)
+            check_action_space(env.action_space, algo)
             if action_noise is None:
                 action_noise = make_action_noise(noise_type, noise_std, env.action_space)
         if train_freq is None:

@@ -131,3 +131,50 @@ def test_layout_and_mixer_errors():
         MQF("MlpQFunctional", make_vec_env(spread), mixer="qtran")
     with pytest.raises(ValueError, match="multi-agent VecEnv with the agents layout"):
         IQF("MlpQFunctional", "Pendulum-v1")
+
+
+def test_qmix_mixer_is_trained_and_soft_updated():
+    env = make_vec_env(TeamQuadraticGame, n_envs=2, seed=0)
+    model = MQF(
+        "MlpQFunctional",
+        env,
+        mixer="qmix",
+        learning_starts=10,
+        batch_size=8,
+        policy_kwargs=dict(net_arch=[8]),
+    )
+    optimized = {id(p) for group in model.policy.optimizer.param_groups for p in group["params"]}
+    assert all(id(p) in optimized for p in model.policy.mixer.parameters())
+    before = [p.detach().clone() for p in model.policy.mixer.parameters()]
+    target_before = [p.detach().clone() for p in model.policy.mixer_target.parameters()]
+    model.learn(60)
+    assert any(not th.equal(a, b) for a, b in zip(before, model.policy.mixer.parameters(), strict=True))
+    changed = zip(target_before, model.policy.mixer_target.parameters(), strict=True)
+    assert any(not th.equal(a, b) for a, b in changed)
+
+
+@pytest.mark.parametrize("cls", [IQF, MQF])
+def test_gradient_norm_clipping(cls):
+    env = make_vec_env(TeamQuadraticGame, n_envs=2, seed=0)
+    model = cls(
+        "MlpQFunctional",
+        env,
+        learning_starts=10,
+        batch_size=8,
+        max_grad_norm=1e-3,
+        policy_kwargs=dict(net_arch=[8]),
+    )
+    model.learn(40)
+    model.train(gradient_steps=1, batch_size=8)  # the gradients of this step stay in .grad
+    grads = [p.grad for p in model.policy.trained_parameters() if p.grad is not None]
+    assert grads and th.linalg.vector_norm(th.stack([th.linalg.vector_norm(g) for g in grads])) <= 1e-3 + 1e-7
+
+
+def test_iqf_uses_each_agents_own_terminal_flag():
+    env = make_vec_env(spread, n_envs=1, seed=0)
+    model = IQF("MlpQFunctional", env, learning_starts=10, batch_size=4, policy_kwargs=dict(net_arch=[8]))
+    model.learn(20)
+    batch = model._agent_batch(model.replay_buffer.sample(4))
+    batch = batch._replace(agent_dones=th.tensor([[1.0, 0.0]] * 4), rewards=th.zeros(4, 2))
+    _, targets = model._predictions_and_targets(batch)
+    assert (targets[:, 0, 0] == 0).all() and (targets[:, 0, 1] != 0).all()

@@ -21,8 +21,9 @@ class ActionSampler(nn.Module):
     :param basis: the basis whose values are returned with the actions
     :param n_action_samples: size of each drawn set (>= 1)
     :param bank_size: if given, a bank of that many actions and their basis values is
-        drawn once and each call indexes it at random (cheaper when the basis is
-        expensive, as with large joint action spaces); ``None`` draws fresh actions
+        drawn once (from torch's global generator, which SB3 seeds) and each call
+        indexes it at random (cheaper when the basis is expensive, as with large
+        joint action spaces); ``None`` draws fresh actions
     :param eval_seed: seed of the fixed set used for deterministic (evaluation)
         actions, so that ``predict(deterministic=True)`` is a function of the
         observation alone and survives ``save``/``load``
@@ -45,7 +46,7 @@ class ActionSampler(nn.Module):
         self.register_buffer("eval_actions", eval_actions)
         self.register_buffer("eval_features", basis(eval_actions))
         if bank_size is not None:
-            bank = self._uniform(bank_size, generator)
+            bank = self._uniform(bank_size)
             self.register_buffer("bank_actions", bank, persistent=False)
             self.register_buffer("bank_features", basis(bank), persistent=False)
 

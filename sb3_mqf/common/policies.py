@@ -25,18 +25,22 @@ from sb3_mqf.common.basis import ActionBasis
 DEFAULT_NET_ARCH = (256, 256, 256)
 
 
-def check_action_space(action_space: spaces.Space) -> None:
-    """Raise a clear ``ValueError`` unless ``action_space`` is a bounded ``Box``."""
+def check_action_space(action_space: spaces.Space, algo: str = "a Q-functional policy") -> None:
+    """Raise a clear ``ValueError`` unless ``action_space`` is a bounded ``Box``.
+
+    Q-functionals sample candidate actions uniformly in the box and DDPG-style actors
+    squash into it, so every algorithm here needs finite bounds.
+
+    :param action_space: the (per-agent or joint) action space
+    :param algo: who needs it, for the message
+    """
     if not isinstance(action_space, spaces.Box):
         raise ValueError(
-            f"Q-functionals need a continuous Box action space, got {action_space}; "
+            f"{algo} needs a continuous Box action space, got {action_space} ({type(action_space).__name__}); "
             "for discrete actions use SB3's DQN"
         )
     if not (np.all(np.isfinite(action_space.low)) and np.all(np.isfinite(action_space.high))):
-        raise ValueError(
-            f"Q-functionals sample actions uniformly and need a bounded Box action space, got {action_space} "
-            "(low and high must be finite)"
-        )
+        raise ValueError(f"{algo} needs a bounded Box action space with finite bounds, got {action_space}")
 
 
 class CoefficientNet(nn.Module):
@@ -180,8 +184,12 @@ class QFunctionalPolicy(BasePolicy):
         self.q_net_target.load_state_dict(self.q_net.state_dict())
         self.q_net_target.requires_grad_(False)
         self.optimizer = self.optimizer_class(
-            self.q_net.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs
+            self.trained_parameters(), lr=lr_schedule(1), **self.optimizer_kwargs
         )
+
+    def trained_parameters(self) -> list[nn.Parameter]:
+        """Parameters the optimizer updates (MQF's policy adds its mixer)."""
+        return list(self.q_net.parameters())
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()

@@ -13,18 +13,16 @@ network, optionally told apart by a one-hot id.
 
 from __future__ import annotations
 
-from typing import Any, TypeVar
+from typing import Any
 
 import torch as th
 from stable_baselines3.common.noise import ActionNoise
-from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
 from sb3_mqf.common.buffers import JointReplayBuffer
 from sb3_mqf.common.multi_agent import resolve_env
 from sb3_mqf.common.policies import QFunctionalPolicy
 from sb3_mqf.qf.qf import QF
-
-SelfIQF = TypeVar("SelfIQF", bound="IQF")
 
 
 class IQF(QF):
@@ -111,22 +109,4 @@ class IQF(QF):
             seed=seed,
             device=device,
             _init_setup_model=_init_setup_model,
-        )
-
-    def learn(
-        self: SelfIQF,
-        total_timesteps: int,
-        callback: MaybeCallback = None,
-        log_interval: int = 4,
-        tb_log_name: str | None = None,
-        reset_num_timesteps: bool = True,
-        progress_bar: bool = False,
-    ) -> SelfIQF:
-        return super().learn(
-            total_timesteps=total_timesteps,
-            callback=callback,
-            log_interval=log_interval,
-            tb_log_name=tb_log_name or type(self).__name__,
-            reset_num_timesteps=reset_num_timesteps,
-            progress_bar=progress_bar,
         )

@@ -34,7 +34,8 @@ from torch.nn import functional as F
 
 from sb3_mqf.common.buffers import JointReplayBuffer, JointReplayBufferSamples
 from sb3_mqf.common.multi_agent import resolve_env
-from sb3_mqf.ddpg import check_continuous_action_space, check_noise, make_action_noise
+from sb3_mqf.common.policies import check_action_space
+from sb3_mqf.ddpg import check_noise, make_action_noise
 from sb3_mqf.maddpg.policies import MADDPGPolicy, clip_grad_norm_per_member
 
 SelfMADDPG = TypeVar("SelfMADDPG", bound="MADDPG")
@@ -129,7 +130,7 @@ class MADDPG(OffPolicyAlgorithm):
                     f"{algo} needs a multi-agent VecEnv with the agents layout "
                     f"(sb3_mqf.envs.make_vec_env(env_id, layout='agents')), got {env!r}"
                 )
-            check_continuous_action_space(env.action_space, algo)
+            check_action_space(env.action_space, algo)
             if action_noise is None:
                 action_noise = make_action_noise(noise_type, noise_std, env.action_space)
         self.team_reward_weight = float(getattr(env, "team_reward_weight", 1.0)) if env is not None else 1.0

@@ -31,8 +31,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
-from sb3_mqf.common.policies import CoefficientNet
-from sb3_mqf.ddpg import check_continuous_action_space
+from sb3_mqf.common.policies import CoefficientNet, check_action_space
 
 #: The paper's MADDPG networks: 3 hidden layers of 256 units, ReLU.
 DEFAULT_NET_ARCH = (256, 256, 256)
@@ -88,7 +87,7 @@ class MADDPGPolicy(BasePolicy):
         optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
         optimizer_kwargs: dict[str, Any] | None = None,
     ):
-        check_continuous_action_space(action_space, "MADDPG")
+        check_action_space(action_space, "MADDPG")
         super().__init__(
             observation_space,
             action_space,

@@ -41,7 +41,8 @@ class AgentBatch(NamedTuple):
     actions: th.Tensor  # [B, N, act_dim]
     next_observations: th.Tensor  # [B, N, obs_dim]
     rewards: th.Tensor  # [B, N]
-    dones: th.Tensor  # [B, 1], terminal (not truncated)
+    dones: th.Tensor  # [B, 1], the copy's terminal flag (any agent terminated, truncations removed)
+    agent_dones: th.Tensor  # [B, N], each agent's own terminal flag
     discounts: th.Tensor | float  # [B, 1] for n-step buffers, else gamma
 
 
@@ -123,7 +124,7 @@ class QF(OffPolicyAlgorithm):
             if not 0.0 <= eps <= 1.0:
                 raise ValueError(f"{name} must be a probability in [0, 1], got {eps!r}")
         if not isinstance(env, str) and env is not None:
-            check_action_space(env.action_space)  # before SB3's own, less helpful, assertions
+            check_action_space(env.action_space, type(self).__name__)  # before SB3's assertions
         super().__init__(
             policy,
             env,
@@ -150,7 +151,7 @@ class QF(OffPolicyAlgorithm):
             support_multi_env=True,
         )
         if getattr(self, "action_space", None) is not None:
-            check_action_space(self.action_space)
+            check_action_space(self.action_space, type(self).__name__)
         self.exploration_fraction = exploration_fraction
         self.exploration_initial_eps = exploration_initial_eps
         self.exploration_final_eps = exploration_final_eps
@@ -185,6 +186,7 @@ class QF(OffPolicyAlgorithm):
             next_observations=data.next_observations.reshape(batch, self.n_agents, -1),
             rewards=data.rewards.reshape(batch, self.n_agents),
             dones=data.dones.reshape(batch, 1),
+            agent_dones=getattr(data, "agent_dones", data.dones).reshape(batch, -1),
             discounts=self.gamma if discounts is None else discounts.reshape(batch, 1),
         )
 
@@ -192,7 +194,7 @@ class QF(OffPolicyAlgorithm):
         """Per-agent TD: ``Q_i(s, a_i)`` ``[B, n_critics, N]`` and ``y_i`` ``[B, 1, N]`` from each agent's own reward."""
         with th.no_grad():
             _, next_values = self.policy.greedy(batch.next_observations, target=True)  # [B, N]
-            targets = batch.rewards + (1.0 - batch.dones) * batch.discounts * next_values
+            targets = batch.rewards + (1.0 - batch.agent_dones) * batch.discounts * next_values
         predictions = self.policy.q_values(batch.observations, batch.actions)
         return predictions, targets.unsqueeze(1)
 
@@ -200,8 +202,8 @@ class QF(OffPolicyAlgorithm):
         self.policy.set_training_mode(True)
         self._update_learning_rate(self.policy.optimizer)
         loss_fn = LOSSES[self.loss]
-        losses, q_means = [], []
-        for _ in range(gradient_steps):
+        losses, q_means = th.zeros(gradient_steps), th.zeros(gradient_steps)
+        for step in range(gradient_steps):
             data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
             predictions, targets = self._predictions_and_targets(self._agent_batch(data))
             # Sum over twin critics (as TD3 does), mean over batch and agents.
@@ -214,12 +216,12 @@ class QF(OffPolicyAlgorithm):
                 th.nn.utils.clip_grad_norm_(self.policy.trained_parameters(), self.max_grad_norm)
             self.policy.optimizer.step()
             self._update_targets()
-            losses.append(loss.item())
-            q_means.append(predictions.detach().mean().item())
+            losses[step] = loss.detach()
+            q_means[step] = predictions.detach().mean()
         self._n_updates += gradient_steps
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
-        self.logger.record("train/loss", float(np.mean(losses)))
-        self.logger.record("train/q_mean", float(np.mean(q_means)))
+        self.logger.record("train/loss", losses.mean().item())
+        self.logger.record("train/q_mean", q_means.mean().item())
 
     def _update_targets(self) -> None:
         polyak_update(self.policy.q_net.parameters(), self.policy.q_net_target.parameters(), self.tau)
@@ -251,15 +253,16 @@ class QF(OffPolicyAlgorithm):
         total_timesteps: int,
         callback: MaybeCallback = None,
         log_interval: int = 4,
-        tb_log_name: str = "QF",
+        tb_log_name: str | None = None,
         reset_num_timesteps: bool = True,
         progress_bar: bool = False,
     ) -> SelfQF:
+        """SB3's ``learn``; TensorBoard runs are named after the algorithm class by default."""
         return super().learn(
             total_timesteps=total_timesteps,
             callback=callback,
             log_interval=log_interval,
-            tb_log_name=tb_log_name,
+            tb_log_name=tb_log_name or type(self).__name__,
             reset_num_timesteps=reset_num_timesteps,
             progress_bar=progress_bar,
         )

@@ -33,7 +33,6 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
 
 from sb3_mqf.zoo.errors import ZooError
@@ -74,8 +73,6 @@ _RESERVED = {"self", "policy", "env", "_init_setup_model", "action_noise", "seed
 
 #: Keys whose ``lin_<value>`` strings become linear schedules.
 SCHEDULE_KEYS = ("learning_rate",)
-
-NOISE_TYPES = ("normal", "ornstein-uhlenbeck")
 
 _FLOAT_RE = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
 _BARE_WORD_RE = re.compile(r"^[A-Za-z0-9_.+\-]+$")
@@ -383,21 +380,23 @@ def make_schedule(value: Any) -> Any:
 
 
 def make_action_noise(noise_type: str, noise_std: Any, n_actions: int) -> Any:
-    """rl-zoo's action noise: ``normal`` or ``ornstein-uhlenbeck`` with ``noise_std`` per action dimension.
+    """rl-zoo's ``noise_type`` / ``noise_std`` as an SB3 action noise (one number or one per action dimension).
 
-    :param noise_type: one of :data:`NOISE_TYPES`
+    The same noises as the DDPG family's own (:func:`sb3_mqf.ddpg.make_action_noise`).
+
+    :param noise_type: one of :data:`sb3_mqf.ddpg.NOISE_TYPES`
     :param noise_std: a number or one number per action dimension
     :param n_actions: the algorithm's action dimension (per agent on the agents layout)
-    :raises ZooError: unknown type or a std of the wrong length
+    :raises ZooError: unknown type, a negative std or a std of the wrong length
     """
-    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+    from gymnasium import spaces
 
-    std = np.broadcast_to(np.asarray(noise_std, dtype=np.float64), (n_actions,)).copy()
-    if noise_type == "normal":
-        return NormalActionNoise(mean=np.zeros(n_actions), sigma=std)
-    if noise_type == "ornstein-uhlenbeck":
-        return OrnsteinUhlenbeckActionNoise(mean=np.zeros(n_actions), sigma=std)
-    raise ZooError(f"unknown noise_type {noise_type!r}; valid: {', '.join(NOISE_TYPES)}")
+    from sb3_mqf.ddpg import make_action_noise as build
+
+    try:
+        return build(noise_type, noise_std, spaces.Box(-1.0, 1.0, (n_actions,)))
+    except ValueError as error:
+        raise ZooError(str(error)) from None
 
 
 def algo_kwargs(
