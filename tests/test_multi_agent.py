@@ -178,3 +178,8 @@ def test_iqf_uses_each_agents_own_terminal_flag():
     batch = batch._replace(agent_dones=th.tensor([[1.0, 0.0]] * 4), rewards=th.zeros(4, 2))
     _, targets = model._predictions_and_targets(batch)
     assert (targets[:, 0, 0] == 0).all() and (targets[:, 0, 1] != 0).all()
+
+
+def test_train_freq_in_episodes_is_refused_on_agents_layout():
+    with pytest.raises(ValueError, match=r"train_freq=\(1, 'episode'\).*counts one episode per agent"):
+        MQF("MlpQFunctional", make_vec_env(spread), train_freq=(1, "episode"))

@@ -37,7 +37,9 @@ class IQF(QF):
     On the agents layout SB3 counts one timestep per VecEnv index, i.e. per agent:
     ``learn(total_timesteps)`` runs ``total_timesteps / n_agents`` environment steps,
     ``learning_starts`` and ``buffer_size`` count agent transitions too, while
-    ``train_freq`` and ``gradient_steps`` count environment steps.
+    ``train_freq`` and ``gradient_steps`` count environment steps. SB3 also counts
+    an episode per agent (``time/episodes``, ``log_interval``), so ``train_freq`` in
+    episodes is refused here.
     """
 
     layout = "agents"
@@ -70,6 +72,11 @@ class IQF(QF):
         device: th.device | str = "auto",
         _init_setup_model: bool = True,
     ) -> None:
+        if isinstance(train_freq, tuple) and str(train_freq[1]).startswith("episode"):
+            raise ValueError(
+                f"train_freq={train_freq!r}: on the agents layout SB3 counts one episode per agent, "
+                "so give train_freq in steps (an int or (n, 'step'))"
+            )
         env = resolve_env(env, self.layout, type(self).__name__, seed)
         n_agents = None
         if env is not None:
