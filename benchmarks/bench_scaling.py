@@ -93,10 +93,11 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--out", default="docs/results/bench_scaling.json")
     parser.add_argument("--png", default="docs/img/scaling.png")
+    parser.add_argument("--plot-only", action="store_true", help="redraw the PNG from --out")
     args = parser.parse_args()
     th.set_num_threads(1)
-    rows = []
-    for n in args.agents:
+    rows = json.loads(Path(args.out).read_text()) if args.plot_only else []
+    for n in [] if args.plot_only else args.agents:
         mqf = time_gradient_step(MQF, n, "agents", args.steps, args.repeats)
         cqf = time_gradient_step(CQF, n, "central", args.steps, args.repeats)
         rows.append(
@@ -110,7 +111,8 @@ def main() -> None:
         )
         print(f"N={n}: MQF {1e3 * mqf:.1f} ms, CQF {1e3 * cqf:.1f} ms", flush=True)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(rows, indent=2))
+    if not args.plot_only:
+        Path(args.out).write_text(json.dumps(rows, indent=2))
     print("| agents | MQF ms / step | CQF ms / step | CQF / MQF | MQF terms per agent | CQF joint terms |")
     print("|---|---|---|---|---|---|")
     for r in rows:
@@ -123,7 +125,8 @@ def main() -> None:
     ax.plot(ns, [r["mqf_ms"] for r in rows], "o-", label="MQF (per-agent basis, 6 terms)")
     ax.plot(ns, [r["cqf_ms"] for r in rows], "s-", label="CQF (joint basis)")
     ax.set_xlabel("agents (2-D actions each)")
-    ax.set_ylabel("ms per gradient step (batch 512, 1000 samples)")
+    ax.set_ylabel("ms per gradient step")
+    ax.set_title("batch 512, 1000 sampled actions, 3 x 256", fontsize=9)
     ax.set_xticks(ns)
     ax.legend()
     ax.grid(alpha=0.3)
