@@ -141,7 +141,8 @@ def _check_agents_present(env: ParallelEnv, names: Sequence[str], present: Seque
     :param present: the agents the env currently reports
     :param when: where in the episode this was seen, for the message
     """
-    missing = [a for a in names if a not in set(present)]
+    active = set(present)
+    missing = [a for a in names if a not in active]
     if missing:
         raise ValueError(
             f"{type(env).__name__}: agents {missing} are not active {when} (active: {list(present)}). "
