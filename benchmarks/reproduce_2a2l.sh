@@ -3,7 +3,7 @@
 # 3 seeds, 10 000 environment steps (2% of the paper's 500 000), learning from
 # step 1 000 (paper: 10 000), greedy evaluation every 1 000 steps over 10 episodes.
 # All other hyperparameters are the paper's (zoo_configs/<algo>.yml).
-# Then: the table (report --paper) and the learning curves (plot) into docs/results/.
+# Then benchmarks/collect_2a2l.sh evaluates every run and writes the table and curves.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ENV=LandmarkCapture-2A2L-v0
@@ -20,6 +20,4 @@ for algo in mqf iqf iddpg maddpg_team maddpg cddpg cqf mqf_qmix; do
     cp "$run"/evaluations.* "$run"/config.yml "$dest"/
   done
 done
-.venv/bin/sb3-mqf report -f "$LOGS" --paper -o "$OUT/report.md"
-.venv/bin/sb3-mqf plot -f "$LOGS" --env "$ENV" -o "$OUT/curves_team_reward.png"
-.venv/bin/sb3-mqf plot -f "$LOGS" --env "$ENV" --metric success -o "$OUT/curves_success.png"
+bash benchmarks/collect_2a2l.sh
