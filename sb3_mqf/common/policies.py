@@ -43,6 +43,25 @@ def check_action_space(action_space: spaces.Space, algo: str = "a Q-functional p
         raise ValueError(f"{algo} needs a bounded Box action space with finite bounds, got {action_space}")
 
 
+def agent_rows(observation: th.Tensor, n_agents: int, obs_dim: int) -> th.Tensor:
+    """Copy-major VecEnv observation rows (``n_agents`` consecutive rows per copy) as ``[copies, n_agents, obs_dim]``.
+
+    :raises ValueError: when the rows do not hold whole copies
+    """
+    obs = observation.reshape(-1, obs_dim)
+    if obs.shape[0] % n_agents:
+        raise ValueError(
+            f"this policy acts for {n_agents} agents at once: expected a multiple of {n_agents} "
+            f"observation rows (copy-major, as the agents layout gives them), got {obs.shape[0]}"
+        )
+    return obs.reshape(-1, n_agents, obs_dim)
+
+
+def one_hot_ids(batch: int, n_agents: int, like: th.Tensor) -> th.Tensor:
+    """One-hot agent ids ``[batch, n_agents, n_agents]`` with ``like``'s device and dtype."""
+    return th.eye(n_agents, device=like.device, dtype=like.dtype).expand(batch, -1, -1)
+
+
 class CoefficientNet(nn.Module):
     """``n_members`` independent MLPs evaluated in one batched call.
 
@@ -216,8 +235,7 @@ class QFunctionalPolicy(BasePolicy):
         batch = obs.shape[0]
         x = obs.reshape(batch, self.n_agents, self.obs_dim).float()
         if self.agent_id:
-            ids = th.eye(self.n_agents, device=x.device, dtype=x.dtype).expand(batch, -1, -1)
-            x = th.cat([x, ids], dim=-1)
+            x = th.cat([x, one_hot_ids(batch, self.n_agents, x)], dim=-1)
         net = self.q_net_target if target else self.q_net
         if self.share_parameters:  # agents are batch rows; members are the critics
             return net(x.unsqueeze(-2)).transpose(1, 2)
@@ -250,13 +268,8 @@ class QFunctionalPolicy(BasePolicy):
         return self._predict(obs, deterministic=deterministic)
 
     def _predict(self, observation: PyTorchObs, deterministic: bool = True) -> th.Tensor:
-        obs = observation.reshape(-1, self.obs_dim)  # type: ignore[union-attr]
-        if obs.shape[0] % self.n_agents:
-            raise ValueError(
-                f"this policy acts for {self.n_agents} agents at once: expected a multiple of {self.n_agents} "
-                f"observation rows (copy-major, as the agents layout gives them), got {obs.shape[0]}"
-            )
-        actions, _ = self.greedy(obs.reshape(-1, self.n_agents, self.obs_dim), deterministic=deterministic)
+        obs = agent_rows(observation, self.n_agents, self.obs_dim)  # type: ignore[arg-type]
+        actions, _ = self.greedy(obs, deterministic=deterministic)
         return actions.reshape(-1, self.action_dim)
 
     def set_training_mode(self, mode: bool) -> None:

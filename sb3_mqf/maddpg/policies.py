@@ -31,7 +31,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
-from sb3_mqf.common.policies import CoefficientNet, check_action_space
+from sb3_mqf.common.policies import CoefficientNet, agent_rows, check_action_space, one_hot_ids
 
 #: The paper's MADDPG networks: 3 hidden layers of 256 units, ReLU.
 DEFAULT_NET_ARCH = (256, 256, 256)
@@ -153,7 +153,7 @@ class MADDPGPolicy(BasePolicy):
 
     def _ids(self, batch: int, like: th.Tensor) -> th.Tensor:
         """One-hot agent ids ``[batch, N, N]``."""
-        return th.eye(self.n_agents, device=like.device, dtype=like.dtype).expand(batch, -1, -1)
+        return one_hot_ids(batch, self.n_agents, like)
 
     def _members(self, net: CoefficientNet, x: th.Tensor) -> th.Tensor:
         """Apply ``net`` to per-agent rows ``x`` ``[B, N, in]``: member ``i`` gets row ``i`` (or all rows if shared)."""
@@ -228,13 +228,8 @@ class MADDPGPolicy(BasePolicy):
 
         The actors are deterministic; exploration noise is added by the algorithm.
         """
-        obs = observation.reshape(-1, self.obs_dim)  # type: ignore[union-attr]
-        if obs.shape[0] % self.n_agents:
-            raise ValueError(
-                f"this policy acts for {self.n_agents} agents at once: expected a multiple of {self.n_agents} "
-                f"observation rows (copy-major, as the agents layout gives them), got {obs.shape[0]}"
-            )
-        return self.actions(obs.reshape(-1, self.n_agents, self.obs_dim)).reshape(-1, self.action_dim)
+        obs = agent_rows(observation, self.n_agents, self.obs_dim)  # type: ignore[arg-type]
+        return self.actions(obs).reshape(-1, self.action_dim)
 
     def set_training_mode(self, mode: bool) -> None:
         self.actor.train(mode)
