@@ -202,7 +202,8 @@ class QF(OffPolicyAlgorithm):
         self.policy.set_training_mode(True)
         self._update_learning_rate(self.policy.optimizer)
         loss_fn = LOSSES[self.loss]
-        losses, q_means = th.zeros(gradient_steps), th.zeros(gradient_steps)
+        losses = th.zeros(gradient_steps, device=self.device)
+        q_means = th.zeros(gradient_steps, device=self.device)
         for step in range(gradient_steps):
             data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
             predictions, targets = self._predictions_and_targets(self._agent_batch(data))
