@@ -24,6 +24,7 @@ remain :class:`~mpe2._mpe_utils.scenario.BaseScenario` subclasses on mpe2's
 from __future__ import annotations
 
 import os
+from abc import ABC, abstractmethod
 from typing import Any
 
 import gymnasium
@@ -228,7 +229,7 @@ class ClassicWorld(World):
         return force
 
 
-class MPEScenario(BaseScenario):
+class MPEScenario(BaseScenario, ABC):
     """mpe2 scenario with vectorised observations and rewards.
 
     Subclasses implement :meth:`observations` and :meth:`rewards` for all
@@ -237,13 +238,13 @@ class MPEScenario(BaseScenario):
     them so the scenario stays usable with mpe2 tooling.
     """
 
+    @abstractmethod
     def observations(self, world: World) -> np.ndarray:
         """Observations of all policy agents, ``(n_agents, obs_dim)``."""
-        raise NotImplementedError
 
+    @abstractmethod
     def rewards(self, world: World) -> tuple[np.ndarray, list[dict[str, Any]]]:
         """Rewards ``(n_agents,)`` of the current state and per-agent step infos."""
-        raise NotImplementedError
 
     def observation(self, agent: Agent, world: World) -> np.ndarray:
         return self.observations(world)[world.policy_agents.index(agent)]
