@@ -38,7 +38,7 @@ from stable_baselines3.common.utils import FloatSchedule, update_learning_rate
 from stable_baselines3.td3.policies import Actor, TD3Policy
 from torch import nn
 
-from sb3_mqf.common.multi_agent import resolve_env
+from sb3_mqf.common.multi_agent import require_agents_layout, resolve_env
 from sb3_mqf.common.policies import check_action_space
 
 #: Exploration noises understood by ``noise_type`` (``None``: no noise).
@@ -263,11 +263,7 @@ class IDDPG(_LayoutDDPG):
     paper_train_freq = 50
 
     def _check_env(self, env: Any) -> None:
-        if getattr(env, "n_agents", None) is None or getattr(env, "layout", None) != "agents":
-            raise ValueError(
-                f"{type(self).__name__} needs a multi-agent VecEnv with the agents layout "
-                f"(sb3_mqf.envs.make_vec_env(env_id, layout='agents')), got {env!r}"
-            )
+        require_agents_layout(env, type(self).__name__)
 
 
 class CDDPG(_LayoutDDPG):

@@ -20,7 +20,7 @@ from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
 from sb3_mqf.common.buffers import JointReplayBuffer
-from sb3_mqf.common.multi_agent import resolve_env
+from sb3_mqf.common.multi_agent import require_agents_layout, resolve_env
 from sb3_mqf.common.policies import QFunctionalPolicy
 from sb3_mqf.qf.qf import QF
 
@@ -78,14 +78,7 @@ class IQF(QF):
                 "so give train_freq in steps (an int or (n, 'step'))"
             )
         env = resolve_env(env, self.layout, type(self).__name__, seed)
-        n_agents = None
-        if env is not None:
-            n_agents = getattr(env, "n_agents", None)
-            if n_agents is None:
-                raise ValueError(
-                    f"{type(self).__name__} needs a multi-agent VecEnv with the agents layout "
-                    f"(sb3_mqf.envs.make_vec_env(env_id, layout='agents')), got {env!r}"
-                )
+        n_agents = None if env is None else require_agents_layout(env, type(self).__name__)
         self.team_reward_weight = float(getattr(env, "team_reward_weight", 1.0)) if env is not None else 1.0
         policy_kwargs = dict(policy_kwargs or {})
         if n_agents is not None:

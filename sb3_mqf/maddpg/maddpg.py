@@ -33,7 +33,7 @@ from stable_baselines3.common.utils import FloatSchedule, polyak_update, update_
 from torch.nn import functional as F
 
 from sb3_mqf.common.buffers import JointReplayBuffer, JointReplayBufferSamples
-from sb3_mqf.common.multi_agent import resolve_env
+from sb3_mqf.common.multi_agent import require_agents_layout, resolve_env
 from sb3_mqf.common.policies import check_action_space
 from sb3_mqf.ddpg import check_noise, make_action_noise
 from sb3_mqf.maddpg.policies import MADDPGPolicy, clip_grad_norm_per_member
@@ -124,12 +124,7 @@ class MADDPG(OffPolicyAlgorithm):
         env = resolve_env(env, self.layout, algo, seed)
         n_agents = None
         if env is not None:
-            n_agents = getattr(env, "n_agents", None)
-            if n_agents is None or getattr(env, "layout", None) != self.layout:
-                raise ValueError(
-                    f"{algo} needs a multi-agent VecEnv with the agents layout "
-                    f"(sb3_mqf.envs.make_vec_env(env_id, layout='agents')), got {env!r}"
-                )
+            n_agents = require_agents_layout(env, algo)
             check_action_space(env.action_space, algo)
             if action_noise is None:
                 action_noise = make_action_noise(noise_type, noise_std, env.action_space)
