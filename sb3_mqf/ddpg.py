@@ -112,7 +112,41 @@ class DDPGPolicy(TD3Policy):
         return data
 
 
-class _LayoutDDPG(DDPG):
+class CriticLearningRate:
+    """Mixin for an SB3 off-policy actor-critic: the actors train at ``learning_rate``, the
+    critics at ``critic_learning_rate`` (``None``: the same), both schedules or floats.
+
+    The paper's DDPG family uses two rates; SB3's ``DDPG`` has one. The class mixed into
+    sets ``critic_learning_rate`` before ``_setup_model`` and names its critics' optimizer
+    in ``critic_optimizer``.
+    """
+
+    critic_learning_rate: float | Schedule | None
+
+    @property
+    def critic_optimizer(self) -> th.optim.Optimizer:
+        raise NotImplementedError
+
+    def _setup_model(self) -> None:
+        super()._setup_model()  # type: ignore[misc]
+        rate = self.learning_rate if self.critic_learning_rate is None else self.critic_learning_rate  # type: ignore[attr-defined]
+        self.critic_lr_schedule = FloatSchedule(rate)
+        update_learning_rate(self.critic_optimizer, self.critic_lr_schedule(1.0))
+
+    def _update_learning_rate(self, optimizers: list[th.optim.Optimizer] | th.optim.Optimizer) -> None:
+        """Set the critics' optimizer to ``critic_learning_rate`` and every other to ``learning_rate``."""
+        progress = self._current_progress_remaining  # type: ignore[attr-defined]
+        actor_lr, critic_lr = self.lr_schedule(progress), self.critic_lr_schedule(progress)  # type: ignore[attr-defined]
+        self.logger.record("train/learning_rate", actor_lr)  # type: ignore[attr-defined]
+        self.logger.record("train/critic_learning_rate", critic_lr)  # type: ignore[attr-defined]
+        for optimizer in optimizers if isinstance(optimizers, list) else [optimizers]:
+            update_learning_rate(optimizer, critic_lr if optimizer is self.critic_optimizer else actor_lr)
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "critic_lr_schedule"]  # type: ignore[misc]
+
+
+class _LayoutDDPG(CriticLearningRate, DDPG):
     """SB3's DDPG on one multi-agent layout, with the paper's defaults and a separate critic learning rate.
 
     :param policy: ``"MlpPolicy"`` (:class:`DDPGPolicy`) or a ``TD3Policy`` subclass
@@ -221,27 +255,9 @@ class _LayoutDDPG(DDPG):
         :param env: the resolved env
         """
 
-    def _setup_model(self) -> None:
-        self.critic_lr_schedule = FloatSchedule(
-            self.learning_rate if self.critic_learning_rate is None else self.critic_learning_rate
-        )
-        super()._setup_model()
-        update_learning_rate(self.critic.optimizer, self.critic_lr_schedule(1.0))
-
-    def _update_learning_rate(self, optimizers: list[th.optim.Optimizer] | th.optim.Optimizer) -> None:
-        """Set the actor's optimizer to ``learning_rate`` and the critic's to ``critic_learning_rate``.
-
-        :param optimizers: the optimizers DDPG's ``train`` passes (actor's and critic's)
-        """
-        progress = self._current_progress_remaining
-        actor_lr, critic_lr = self.lr_schedule(progress), self.critic_lr_schedule(progress)
-        self.logger.record("train/learning_rate", actor_lr)
-        self.logger.record("train/critic_learning_rate", critic_lr)
-        for optimizer in optimizers if isinstance(optimizers, list) else [optimizers]:
-            update_learning_rate(optimizer, critic_lr if optimizer is self.critic.optimizer else actor_lr)
-
-    def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "critic_lr_schedule"]
+    @property
+    def critic_optimizer(self) -> th.optim.Optimizer:
+        return self.critic.optimizer
 
 
 class IDDPG(_LayoutDDPG):

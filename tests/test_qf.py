@@ -185,3 +185,27 @@ class _UnboundedEnv(QuadraticBandit):
 def test_bad_input_errors(make, match):
     with pytest.raises(ValueError, match=match):
         make()
+
+
+def test_double_q_values_are_the_target_at_the_online_argmax():
+    policy = make_policy(n_agents=2, share_parameters=False, n_critics=2)
+    obs = th.rand(5, 2, 3)
+    for seed in (3, 4):  # the target is a copy of the online network: double Q is the plain max
+        th.manual_seed(seed)
+        plain = policy.next_values(obs)
+        th.manual_seed(seed)
+        assert th.allclose(policy.next_values(obs, double_q=True), plain, atol=1e-6)
+    with th.no_grad():
+        for param in policy.q_net.parameters():
+            param.add_(0.3 * th.randn_like(param))
+    th.manual_seed(7)
+    double = policy.next_values(obs, double_q=True)
+    th.manual_seed(7)
+    candidates, _ = policy.sampler.sample()
+    online = th.stack([policy.q_values(obs, c.expand(5, 2, 2)).min(dim=1).values for c in candidates], -1)
+    target = th.stack(
+        [policy.q_values(obs, c.expand(5, 2, 2), target=True).min(dim=1).values for c in candidates], -1
+    )
+    expected = target.gather(-1, online.argmax(-1, keepdim=True)).squeeze(-1)
+    assert th.allclose(double, expected, atol=1e-5)
+    assert th.all(double <= target.max(-1).values + 1e-6) and not th.allclose(double, target.max(-1).values)

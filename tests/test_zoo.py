@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -203,6 +204,20 @@ def test_cli_end_to_end(tmp_path, monkeypatch, capsys):
     mean, half, _ = mean_ci(values)
     assert f"{mean:.2f} ± {half:.2f} (n=2) vs 80.46 ± 0.57" in row
     assert "| CQF | – vs 32.64 ± 4.26" in report and "Table 2" in report
+
+    # The committed study's layout, one level deeper (docs/results/<scenario>/<algo>/<run>/), reads the same.
+    shutil.copytree("logs", "results/2a2l")
+    assert main(["report", "-f", "results", "--paper"]) == 0
+    assert row in capsys.readouterr().out.splitlines()
+    # --env: one scenario's columns only, and only the table that has them
+    assert main(["report", "-f", "results", "--paper", "--env", ENV]) == 0
+    one = capsys.readouterr().out
+    assert "2A2L Team Reward" in one and "5A5L" not in one and "Table 2" not in one
+    assert f"| MQF | {mean:.2f} ± {half:.2f} (n=2) vs 80.46 ± 0.57 |" in one
+    with pytest.raises(SystemExit) as exit_info:
+        main(["report", "--env", "Nope-v0"])
+    assert exit_info.value.code == 2
+    assert "--env Nope-v0: not in the paper's tables" in capsys.readouterr().err
 
 
 class _InterruptAt(BaseCallback):

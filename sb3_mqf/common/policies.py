@@ -259,10 +259,25 @@ class QFunctionalPolicy(BasePolicy):
         :return: scaled actions ``[B, n_agents, d]`` and values ``[B, n_agents]``
         """
         actions, features = self.sampler.evaluation_set() if deterministic else self.sampler.sample()
-        q = self.coefficients(obs, target) @ features.T  # [B, n_critics, n_agents, K]
-        q = q[:, 0] if self.n_critics == 1 else q.min(dim=1).values
-        values, best = q.max(dim=-1)
+        values, best = self._critic_min(self.coefficients(obs, target) @ features.T).max(dim=-1)
         return actions[best], values
+
+    def next_values(self, obs: th.Tensor, double_q: bool = False) -> th.Tensor:
+        """Bootstrap values ``[B, n_agents]`` of next observations, over one shared sampled set.
+
+        Q-learning takes the target network's max. With ``double_q`` the online network picks
+        the action and the target network values it (double Q-learning, van Hasselt et al.,
+        2016), which removes most of the max's upward bias over a thousand noisy samples.
+        """
+        if not double_q:
+            return self.greedy(obs, target=True)[1]
+        _, features = self.sampler.sample()
+        best = self._critic_min(self.coefficients(obs) @ features.T).argmax(dim=-1, keepdim=True)
+        return self._critic_min(self.coefficients(obs, target=True) @ features.T).gather(-1, best).squeeze(-1)
+
+    def _critic_min(self, q: th.Tensor) -> th.Tensor:
+        """``[B, n_critics, ...] -> [B, ...]``: the min over twin critics (the only critic when one)."""
+        return q[:, 0] if self.n_critics == 1 else q.min(dim=1).values
 
     def forward(self, obs: th.Tensor, deterministic: bool = True) -> th.Tensor:
         return self._predict(obs, deterministic=deterministic)

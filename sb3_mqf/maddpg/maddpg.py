@@ -29,13 +29,13 @@ from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
-from stable_baselines3.common.utils import FloatSchedule, polyak_update, update_learning_rate
+from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
 from sb3_mqf.common.buffers import JointReplayBuffer, JointReplayBufferSamples
 from sb3_mqf.common.multi_agent import require_agents_layout, resolve_env
 from sb3_mqf.common.policies import check_action_space
-from sb3_mqf.ddpg import check_noise, make_action_noise
+from sb3_mqf.ddpg import CriticLearningRate, check_noise, make_action_noise
 from sb3_mqf.maddpg.policies import MADDPGPolicy, clip_grad_norm_per_member
 
 SelfMADDPG = TypeVar("SelfMADDPG", bound="MADDPG")
@@ -44,7 +44,7 @@ SelfMADDPG = TypeVar("SelfMADDPG", bound="MADDPG")
 REWARDS = ("individual", "team")
 
 
-class MADDPG(OffPolicyAlgorithm):
+class MADDPG(CriticLearningRate, OffPolicyAlgorithm):
     """Multi-agent DDPG with centralised critics on the agents layout.
 
     :param policy: ``"MlpPolicy"`` or a :class:`~sb3_mqf.maddpg.policies.MADDPGPolicy` subclass
@@ -164,12 +164,9 @@ class MADDPG(OffPolicyAlgorithm):
         if _init_setup_model:
             self._setup_model()
 
-    def _setup_model(self) -> None:
-        super()._setup_model()
-        self.critic_lr_schedule = FloatSchedule(
-            self.learning_rate if self.critic_learning_rate is None else self.critic_learning_rate
-        )
-        update_learning_rate(self.policy.critic_optimizer, self.critic_lr_schedule(1.0))
+    @property
+    def critic_optimizer(self) -> th.optim.Optimizer:
+        return self.policy.critic_optimizer
 
     @property
     def n_agents(self) -> int:
@@ -201,20 +198,6 @@ class MADDPG(OffPolicyAlgorithm):
             next_actions = self.policy.actions(data.next_observations, target=True)
             next_q = self.policy.q_values(data.next_observations, next_actions, target=True)
             return rewards + (1.0 - dones) * self.gamma * next_q
-
-    def _update_learning_rate(self, optimizers: list[th.optim.Optimizer] | th.optim.Optimizer) -> None:
-        """Set the actors' optimizer to ``learning_rate`` and the critics' to ``critic_learning_rate``.
-
-        :param optimizers: the actors' and the critics' optimizers
-        """
-        progress = self._current_progress_remaining
-        actor_lr, critic_lr = self.lr_schedule(progress), self.critic_lr_schedule(progress)
-        self.logger.record("train/learning_rate", actor_lr)
-        self.logger.record("train/critic_learning_rate", critic_lr)
-        for optimizer in optimizers if isinstance(optimizers, list) else [optimizers]:
-            update_learning_rate(
-                optimizer, critic_lr if optimizer is self.policy.critic_optimizer else actor_lr
-            )
 
     def train(self, gradient_steps: int, batch_size: int = 512) -> None:
         policy = self.policy
@@ -274,9 +257,6 @@ class MADDPG(OffPolicyAlgorithm):
             reset_num_timesteps=reset_num_timesteps,
             progress_bar=progress_bar,
         )
-
-    def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "critic_lr_schedule"]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
         return ["policy", "policy.actor_optimizer", "policy.critic_optimizer"], []

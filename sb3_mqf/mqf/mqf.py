@@ -68,7 +68,7 @@ class MQF(IQF):
         next_states = batch.next_observations.reshape(size, -1)
         team_rewards = self.team_reward_weight * batch.rewards.sum(dim=1, keepdim=True)  # [B, 1]
         with th.no_grad():
-            _, next_values = self.policy.greedy(batch.next_observations, target=True)  # [B, N]
+            next_values = self.policy.next_values(batch.next_observations, self.double_q)  # [B, N]
             next_total = self.policy.mix(next_values, next_states, target=True)  # [B, 1]
             targets = team_rewards + (1.0 - batch.dones) * batch.discounts * next_total
         q_total = self.policy.mix(

@@ -3,6 +3,7 @@
 The update, top to bottom::
 
     y      = r + gamma * (1 - terminal) * max_{a' in A'} Q_target(s', a')   # A': one shared sampled set
+             (double_q: Q_target(s', argmax_{a' in A'} Q(s', a')))
     loss   = L(Q(s, a), y)                                                   # MSE or Huber
     w_T   <- tau * w + (1 - tau) * w_T                                       # every gradient step
 
@@ -71,6 +72,8 @@ class QF(OffPolicyAlgorithm):
         turn epsilon-greedy off, e.g. when using ``action_noise``)
     :param loss: ``"mse"`` or ``"huber"``
     :param max_grad_norm: clip the gradient norm to this value (``None``: no clipping)
+    :param double_q: bootstrap from the target network's value at the online network's greedy
+        action (double Q-learning) instead of the target network's max
     :param stats_window_size: episodes averaged for the rollout logs
     :param tensorboard_log: TensorBoard log folder
     :param policy_kwargs: policy keyword arguments (``net_arch``, ``basis``, ``rank``,
@@ -107,6 +110,7 @@ class QF(OffPolicyAlgorithm):
         exploration_final_eps: float = 0.05,
         loss: str = "mse",
         max_grad_norm: float | None = None,
+        double_q: bool = False,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -158,6 +162,7 @@ class QF(OffPolicyAlgorithm):
         self.exploration_rate = 0.0
         self.loss = loss
         self.max_grad_norm = max_grad_norm
+        self.double_q = double_q
         if _init_setup_model:
             self._setup_model()
 
@@ -193,7 +198,7 @@ class QF(OffPolicyAlgorithm):
     def _predictions_and_targets(self, batch: AgentBatch) -> tuple[th.Tensor, th.Tensor]:
         """Per-agent TD: ``Q_i(s, a_i)`` ``[B, n_critics, N]`` and ``y_i`` ``[B, 1, N]`` from each agent's own reward."""
         with th.no_grad():
-            _, next_values = self.policy.greedy(batch.next_observations, target=True)  # [B, N]
+            next_values = self.policy.next_values(batch.next_observations, self.double_q)  # [B, N]
             targets = batch.rewards + (1.0 - batch.agent_dones) * batch.discounts * next_values
         predictions = self.policy.q_values(batch.observations, batch.actions)
         return predictions, targets.unsqueeze(1)

@@ -165,6 +165,7 @@ def _add_report(sub: Any) -> None:
     p.add_argument("-f", "--log-folder", default="logs")
     p.add_argument("--paper", action="store_true", help="put the paper's numbers beside ours")
     p.add_argument("--table", choices=("1", "2", "all"), default="all")
+    p.add_argument("--env", nargs="+", default=None, help="only the columns of these env ids")
     p.add_argument("-o", "--output", default=None, help="Markdown file (default: print)")
     p.set_defaults(func=_report)
 

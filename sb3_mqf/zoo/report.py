@@ -39,9 +39,17 @@ def _fmt(mean: float, half: float) -> str:
     return f"{mean:.2f}" if math.isnan(half) else f"{mean:.2f} ± {half:.2f}"
 
 
-def render_table(table: str, values: dict[tuple[str, str, str], list[float]], paper: bool = False) -> str:
-    """One of the paper's tables as Markdown (rows: methods; columns: env x metric)."""
+def render_table(
+    table: str,
+    values: dict[tuple[str, str, str], list[float]],
+    paper: bool = False,
+    envs: list[str] | None = None,
+) -> str:
+    """One of the paper's tables as Markdown (rows: methods; columns: env x metric), only the
+    columns of ``envs`` when given."""
     title, columns = TABLES[table]
+    if envs is not None:
+        columns = [column for column in columns if column[0] in envs]
     labels = {label for (label, env, _) in values if any(env == c[0] for c in columns)}
     rows = [m for m in METHODS if m in labels or paper] + sorted(labels - set(METHODS))
     header = ["method"] + [f"{short} {METRIC_NAMES[m]}" for _, short, metrics in columns for m in metrics]
@@ -70,10 +78,19 @@ def report_command(args: Any) -> int:
         raise ZooError(f"no runs under {args.log_folder}")
     values = cell_values(runs)
     tables = ["1", "2"] if args.table == "all" else [args.table]
+    envs = args.env
+    if envs is not None:
+        known = [env for _, columns in TABLES.values() for env, _, _ in columns]
+        unknown = [env for env in envs if env not in known]
+        if unknown:
+            raise ZooError(f"--env {' '.join(unknown)}: not in the paper's tables; valid: {', '.join(known)}")
+        tables = [t for t in tables if any(env in envs for env, _, _ in TABLES[t][1])]
+        if not tables:
+            raise ZooError(f"--env {' '.join(envs)}: no column in table {args.table}")
     intro = "Final greedy evaluation: mean ± 95% CI (Student's t over seeds), n = seeds" + (
         "; after 'vs': the paper (mean ± 95% CI over its runs)." if args.paper else "."
     )
-    text = intro + "\n\n" + "\n\n".join(render_table(t, values, args.paper) for t in tables) + "\n"
+    text = intro + "\n\n" + "\n\n".join(render_table(t, values, args.paper, envs) for t in tables) + "\n"
     if args.output:
         Path(args.output).write_text(text)
         print(f"wrote {args.output}")

@@ -1,6 +1,8 @@
 """Finding run folders and reading their evaluations (shared by ``plot`` and ``report``).
 
-A run is any ``<log_folder>/<algo>/<env_id>_<n>/`` with a ``config.yml``; its
+A run is any folder under the log folder, at any depth, with a ``config.yml``
+(``<log_folder>/<algo>/<env_id>_<n>/`` as ``train`` writes them, or one more
+level such as ``docs/results/<scenario>/<algo>/<env_id>_<n>/``); its
 method label (``MQF``, ``MADDPG-Team``, ...) comes from the config, so runs
 are grouped by what ran, whatever folder they sit in.
 """
@@ -80,7 +82,7 @@ def find_runs(log_folder: str | Path, env_id: str | None = None) -> list[Run]:
     if not root.is_dir():
         raise ZooError(f"log folder {root} does not exist")
     runs = []
-    for config_path in sorted(root.glob(f"*/*/{CONFIG}")):
+    for config_path in sorted(root.rglob(CONFIG)):
         config = load_config(config_path.parent)
         if env_id is None or config["env"] == env_id:
             runs.append(Run(config_path.parent, config))
