@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # After benchmarks/reproduce.sh: the final greedy evaluation of every run of ENV_ID
-# (100 episodes, seed 1000), its small logs into docs/results/<scenario>/, and the
-# learning curves of the team reward and of each metric of the paper's table:
+# (EPISODES, default 100, test seed 1000), its small logs into docs/results/<scenario>/,
+# its columns of the paper's table beside ours (report.md) and the learning curves of the
+# team reward and of each METRIC:
 #
 #   benchmarks/collect.sh ENV_ID METRIC...      e.g. benchmarks/collect.sh PredatorPrey-SPP-v0 captures
 #
@@ -20,6 +21,7 @@ for run in "$LOGS"/*/"${ENV}"_*/; do
   dest="$OUT/$algo/$(basename "$run")"; mkdir -p "$dest"
   cp "$run"/evaluations.* "$run"/config.yml "$run"/final_evaluation.json "$dest"/
 done
+.venv/bin/sb3-mqf report -f "$OUT" --paper --env "$ENV" -o "$OUT/report.md"
 for metric in reward "$@"; do
   .venv/bin/sb3-mqf plot -f "$OUT" --env "$ENV" --metric "$metric" -o "$OUT/curves_$metric.png"
 done
