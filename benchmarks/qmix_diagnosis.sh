@@ -27,6 +27,7 @@ run twin_critics mqf_qmix "policy_kwargs:dict($KW, n_critics=2)"
 run lr1e-4 mqf_qmix learning_rate:0.0001
 run tau1e-3 mqf_qmix tau:0.001
 run embed8 mqf_qmix "mixer_kwargs:dict(embed_dim=8, hypernet_embed=16)"
+run double_q_tau1e-3_clip10 mqf_qmix double_q:True tau:0.001 max_grad_norm:10
 .venv/bin/python - "$LOGS" <<'PY'
 import csv, re, sys
 from pathlib import Path
@@ -35,7 +36,7 @@ import yaml
 
 logs = Path(sys.argv[1])
 rows = [
-    "| variant | overrides of zoo_configs/mqf_qmix.yml (or mqf.yml) | Q_tot at 2 000 / 6 000 steps "
+    "| variant | overrides of zoo_configs/mqf_qmix.yml (or mqf.yml) | Q_tot at step 2 000 / at the end "
     "| greedy team reward at 1 000, 2 000, ..., 6 000 steps |",
     "|---|---|---|---|",
 ]
