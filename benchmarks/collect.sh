@@ -13,7 +13,7 @@ cd "$(dirname "$0")/.."
 ENV=$1; shift
 LOGS=${LOGS:-logs/reproduce}
 EPISODES=${EPISODES:-100}
-OUT=docs/results/$(benchmarks/scenario_dir.sh "$ENV")
+OUT=${OUT:-docs/results/$(benchmarks/scenario_dir.sh "$ENV")}
 for run in "$LOGS"/*/"${ENV}"_*/; do
   [ -f "$run/$ENV.zip" ] || { echo "skip $run (no final model)"; continue; }
   [ -f "$run/final_evaluation.json" ] || .venv/bin/sb3-mqf evaluate "$run" -n "$EPISODES" --seed 1000 > /dev/null

@@ -10,6 +10,7 @@
 # The small evaluation logs (not the models) are copied to docs/results/<scenario>/ as each
 # algorithm finishes, so a stopped study keeps what it measured. Then benchmarks/collect.sh.
 # N_JOBS (default 2) runs seeds in parallel; with N_JOBS=1, set OMP_NUM_THREADS to share cores.
+# LOGS (default logs/reproduce) and OUT (default docs/results/<scenario>) keep a second budget apart.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 [ $# -ge 5 ] || { sed -n 2,12p "$0"; exit 2; }
@@ -17,7 +18,7 @@ ENV=$1 STEPS=$2 STARTS=$3 EVAL_FREQ=$4; shift 4
 LOGS=${LOGS:-logs/reproduce}
 SEEDS=${SEEDS:-0 1 2}
 N_JOBS=${N_JOBS:-2}
-OUT=docs/results/$(benchmarks/scenario_dir.sh "$ENV")
+OUT=${OUT:-docs/results/$(benchmarks/scenario_dir.sh "$ENV")}
 for algo in "$@"; do
   # shellcheck disable=SC2086
   .venv/bin/sb3-mqf train --algo "$algo" --env "$ENV" -n "$STEPS" --seeds $SEEDS --n-jobs "$N_JOBS" \
