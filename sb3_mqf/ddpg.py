@@ -116,9 +116,9 @@ class CriticLearningRate:
     """Mixin for an SB3 off-policy actor-critic: the actors train at ``learning_rate``, the
     critics at ``critic_learning_rate`` (``None``: the same), both schedules or floats.
 
-    The paper's DDPG family uses two rates; SB3's ``DDPG`` has one. The class mixed into
-    sets ``critic_learning_rate`` before ``_setup_model`` and names its critics' optimizer
-    in ``critic_optimizer``.
+    The paper's DDPG family uses two rates; SB3's ``DDPG`` has one. A class using it sets
+    ``critic_learning_rate`` in ``__init__`` and returns its critics' optimizer from
+    ``critic_optimizer``.
     """
 
     critic_learning_rate: float | Schedule | None
