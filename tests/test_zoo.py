@@ -218,6 +218,16 @@ def test_cli_end_to_end(tmp_path, monkeypatch, capsys):
         main(["report", "--env", "Nope-v0"])
     assert exit_info.value.code == 2
     assert "--env Nope-v0: not in the paper's tables" in capsys.readouterr().err
+    # a run of another budget in the same tree is refused, not pooled into the same mean
+    longer = Path("results/longer/mqf") / f"{ENV}_1"
+    shutil.copytree(runs[1], longer)
+    config = yaml.safe_load((longer / "config.yml").read_text())
+    config["timesteps"]["env_steps"]["n_timesteps"] = 900
+    (longer / "config.yml").write_text(yaml.safe_dump(config))
+    for command in (["report", "-f", "results"], ["plot", "-f", "results", "--env", ENV, "-o", "x.png"]):
+        with pytest.raises(SystemExit):
+            main(command)
+        assert "MQF on LandmarkCapture-2A2L-v0 has runs of different budgets: 300 steps" in capsys.readouterr().err
 
 
 class _InterruptAt(BaseCallback):

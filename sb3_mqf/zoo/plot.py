@@ -17,7 +17,7 @@ import numpy as np
 
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.paper import METHODS, METRIC_NAMES
-from sb3_mqf.zoo.runs import Run, find_runs
+from sb3_mqf.zoo.runs import Run, check_one_budget, find_runs
 from sb3_mqf.zoo.stats import mean_ci
 
 __all__ = ["curves", "plot_command", "plot_curves"]
@@ -82,6 +82,7 @@ def plot_command(args: Any) -> int:
     runs = [r for r in runs if (r.path / "evaluations.npz").is_file()]
     if not runs:
         raise ZooError(f"no evaluated runs of {args.env} under {args.log_folder}")
+    check_one_budget(runs)
     output = args.output or Path(args.log_folder) / f"{args.env}_{args.metric}.png"
     path = plot_curves(runs, args.metric, output, args.title)
     print(f"wrote {path} ({len(runs)} runs)")

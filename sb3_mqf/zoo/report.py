@@ -17,7 +17,7 @@ from typing import Any
 
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.paper import METHODS, METRIC_NAMES, PAPER, TABLES
-from sb3_mqf.zoo.runs import Run, find_runs
+from sb3_mqf.zoo.runs import Run, check_one_budget, find_runs
 from sb3_mqf.zoo.stats import mean_ci
 
 __all__ = ["cell_values", "render_table", "report_command"]
@@ -76,6 +76,7 @@ def report_command(args: Any) -> int:
     runs = find_runs(args.log_folder)
     if not runs:
         raise ZooError(f"no runs under {args.log_folder}")
+    check_one_budget(runs)
     values = cell_values(runs)
     tables = ["1", "2"] if args.table == "all" else [args.table]
     envs = args.env

@@ -21,7 +21,7 @@ from sb3_mqf.zoo.algos import method_label
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.train import CONFIG, load_config
 
-__all__ = ["Run", "find_runs"]
+__all__ = ["Run", "check_one_budget", "find_runs"]
 
 
 @dataclass
@@ -38,6 +38,12 @@ class Run:
     @property
     def env(self) -> str:
         return str(self.config["env"])
+
+    @property
+    def budget(self) -> int | None:
+        """Training budget in environment steps (``None`` when the config does not say)."""
+        steps = self.config.get("timesteps", {}).get("env_steps", {}).get("n_timesteps")
+        return None if steps is None else int(steps)
 
     def curve(self, metric: str) -> tuple[np.ndarray, np.ndarray]:
         """Environment steps and the mean of ``metric`` over each evaluation's episodes.
@@ -87,3 +93,20 @@ def find_runs(log_folder: str | Path, env_id: str | None = None) -> list[Run]:
         if env_id is None or config["env"] == env_id:
             runs.append(Run(config_path.parent, config))
     return runs
+
+
+def check_one_budget(runs: list[Run]) -> None:
+    """Refuse to pool runs of one method and env trained for different budgets into one mean.
+
+    :raises ZooError: naming the method, env, budgets and folders
+    """
+    groups: dict[tuple[str, str], dict[int | None, Path]] = {}
+    for run in runs:
+        groups.setdefault((run.label, run.env), {}).setdefault(run.budget, run.path)
+    for (label, env), budgets in groups.items():
+        if len(budgets) > 1:
+            found = ", ".join(f"{steps} steps ({path})" for steps, path in budgets.items())
+            raise ZooError(
+                f"{label} on {env} has runs of different budgets: {found}; "
+                "keep each budget in its own log folder and pass that folder with -f"
+            )
