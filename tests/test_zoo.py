@@ -227,7 +227,10 @@ def test_cli_end_to_end(tmp_path, monkeypatch, capsys):
     for command in (["report", "-f", "results"], ["plot", "-f", "results", "--env", ENV, "-o", "x.png"]):
         with pytest.raises(SystemExit):
             main(command)
-        assert "MQF on LandmarkCapture-2A2L-v0 has runs of different budgets: 300 steps" in capsys.readouterr().err
+        assert (
+            "MQF on LandmarkCapture-2A2L-v0 has runs of different budgets: 300 steps"
+            in capsys.readouterr().err
+        )
 
 
 class _InterruptAt(BaseCallback):
