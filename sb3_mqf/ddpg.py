@@ -122,10 +122,7 @@ class CriticLearningRate:
     """
 
     critic_learning_rate: float | Schedule | None
-
-    @property
-    def critic_optimizer(self) -> th.optim.Optimizer:
-        raise NotImplementedError
+    critic_optimizer: th.optim.Optimizer  # a property of the class using the mixin
 
     def _setup_model(self) -> None:
         super()._setup_model()  # type: ignore[misc]
