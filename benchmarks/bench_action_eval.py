@@ -163,7 +163,7 @@ def bench_case(
 def bench_einsum(args: argparse.Namespace) -> list[tuple[int, float, float]]:
     """Coefficient network (stacked-weight einsum) against the same MLP built from ``nn.Linear``.
 
-    Why: ``CoefficientNet`` stacks member weights to batch twin critics and agents;
+    Why: ``BatchedMlp`` stacks member weights to batch twin critics and agents;
     with one member the einsum is pure overhead, which matters most at batch 1 (acting).
     """
     policy = make_policy(args.obs_dim, 2, 2, 1000, args.net_arch)
@@ -226,7 +226,7 @@ def main() -> None:
         )
 
     print("\nCoefficient network (einsum over stacked weights, 1 member) vs the same MLP from nn.Linear:\n")
-    print("| batch | CoefficientNet ms | nn.Linear MLP ms | ratio |")
+    print("| batch | BatchedMlp ms | nn.Linear MLP ms | ratio |")
     print("|---|---|---|---|")
     for batch, coef_ms, linear_ms in bench_einsum(args):
         print(f"| {batch} | {coef_ms:.3f} | {linear_ms:.3f} | {coef_ms / linear_ms:.2f}x |")

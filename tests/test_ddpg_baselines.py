@@ -8,7 +8,8 @@ from stable_baselines3.common.noise import OrnsteinUhlenbeckActionNoise, Vectori
 from torch import nn
 
 from sb3_mqf import CDDPG, IDDPG, MADDPG
-from sb3_mqf.ddpg import DDPGPolicy, make_action_noise
+from sb3_mqf.common.utils import make_action_noise
+from sb3_mqf.ddpg import DDPGPolicy
 from sb3_mqf.envs import make_vec_env
 
 ENV_ID = "LandmarkCapture-2A2L-v0"

@@ -11,7 +11,7 @@ from stable_baselines3.common.noise import NormalActionNoise
 
 from sb3_mqf import QF
 from sb3_mqf.common.basis import BASIS_NAMES, multi_indices
-from sb3_mqf.common.policies import QFunctionalPolicy
+from sb3_mqf.qf.policies import QFunctionalPolicy
 
 
 def make_policy(obs_dim=3, act_dim=2, **kwargs):

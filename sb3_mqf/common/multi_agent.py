@@ -1,4 +1,4 @@
-"""Helpers shared by the multi-agent algorithms: resolving and checking their env layout."""
+"""Resolving the env an algorithm is given: an env id becomes a VecEnv of the layout it needs."""
 
 from __future__ import annotations
 
@@ -28,19 +28,3 @@ def resolve_env(env: Any, layout: str, algo: str, seed: int | None = None) -> An
                 f"build it with make_vec_env(env_id, layout={layout!r})"
             )
     return env
-
-
-def require_agents_layout(env: Any, algo: str) -> int:
-    """The number of agents of an agents-layout VecEnv; a clear error for anything else.
-
-    :param env: the resolved env (not ``None``)
-    :param algo: algorithm name, for the message
-    :raises ValueError: an env without ``n_agents`` or of another layout
-    """
-    n_agents = getattr(env, "n_agents", None)
-    if n_agents is None or getattr(env, "layout", None) != "agents":
-        raise ValueError(
-            f"{algo} needs a multi-agent VecEnv with the agents layout "
-            f"(sb3_mqf.envs.make_vec_env(env_id, layout='agents')), got {env!r}"
-        )
-    return int(n_agents)

@@ -20,8 +20,9 @@ from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
 from sb3_mqf.common.buffers import JointReplayBuffer
-from sb3_mqf.common.multi_agent import require_agents_layout, resolve_env
-from sb3_mqf.common.policies import QFunctionalPolicy
+from sb3_mqf.common.multi_agent import resolve_env
+from sb3_mqf.common.utils import require_agents_layout
+from sb3_mqf.qf.policies import QFunctionalPolicy
 from sb3_mqf.qf.qf import QF
 
 
@@ -34,12 +35,9 @@ class IQF(QF):
     :param share_parameters: one coefficient network for all agents (default), or one per agent
     :param agent_id: append a one-hot agent id to each agent's observation
 
-    On the agents layout SB3 counts one timestep per VecEnv index, i.e. per agent:
-    ``learn(total_timesteps)`` runs ``total_timesteps / n_agents`` environment steps,
-    ``learning_starts`` and ``buffer_size`` count agent transitions too, while
-    ``train_freq`` and ``gradient_steps`` count environment steps. SB3 also counts
-    an episode per agent (``time/episodes``, ``log_interval``), so ``train_freq`` in
-    episodes is refused here.
+    Timesteps count agent transitions, ``train_freq`` and ``gradient_steps`` environment steps
+    (:func:`~sb3_mqf.common.utils.indices_per_copy`). SB3 also counts an episode per agent,
+    so ``train_freq`` in episodes is refused here.
     """
 
     layout = "agents"

@@ -33,10 +33,16 @@ from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
 from sb3_mqf.common.buffers import JointReplayBuffer, JointReplayBufferSamples
-from sb3_mqf.common.multi_agent import require_agents_layout, resolve_env
-from sb3_mqf.common.policies import check_action_space
-from sb3_mqf.ddpg import CriticLearningRate, check_noise, make_action_noise
-from sb3_mqf.maddpg.policies import MADDPGPolicy, clip_grad_norm_per_member
+from sb3_mqf.common.multi_agent import resolve_env
+from sb3_mqf.common.torch_layers import clip_grad_norm_per_member
+from sb3_mqf.common.utils import (
+    CriticLearningRate,
+    check_action_space,
+    check_noise,
+    make_action_noise,
+    require_agents_layout,
+)
+from sb3_mqf.maddpg.policies import MADDPGPolicy
 
 SelfMADDPG = TypeVar("SelfMADDPG", bound="MADDPG")
 
@@ -78,10 +84,8 @@ class MADDPG(CriticLearningRate, OffPolicyAlgorithm):
     :param device: torch device
     :param _init_setup_model: build the networks at construction
 
-    On the agents layout SB3 counts one timestep per VecEnv index, i.e. per agent:
-    ``learn(total_timesteps)`` runs ``total_timesteps / n_agents`` environment steps,
-    ``learning_starts`` and ``buffer_size`` count agent transitions too, while
-    ``train_freq`` and ``gradient_steps`` count environment steps.
+    Timesteps count agent transitions, ``train_freq`` and ``gradient_steps`` environment steps
+    (:func:`~sb3_mqf.common.utils.indices_per_copy`).
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MADDPGPolicy}

@@ -2,8 +2,8 @@
 
 All tensors are ``[batch, n_agents, ...]`` (joint transitions of the agents
 layout). The ``N`` actors and the ``N`` critics are each ONE batched network
-(:class:`~sb3_mqf.common.policies.CoefficientNet`: ``N`` independent MLPs whose
-layers hold ``[N, in, out]`` weights, evaluated with one ``einsum``), so acting,
+(:class:`~sb3_mqf.common.torch_layers.BatchedMlp`: ``N`` independent MLPs whose
+layers hold ``[N, in, out]`` weights, one batched matrix product per layer), so acting,
 the critic update and the actor update never loop over agents. SB3's
 ``td3.policies.Actor`` and ``ContinuousCritic`` are one MLP each; ``N`` of them
 would need a Python loop over agents in every forward pass, while the batched
@@ -31,29 +31,11 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
-from sb3_mqf.common.policies import CoefficientNet, agent_rows, check_action_space, one_hot_ids
+from sb3_mqf.common.torch_layers import BatchedMlp
+from sb3_mqf.common.utils import agent_rows, check_action_space, one_hot_ids
 
 #: The paper's MADDPG networks: 3 hidden layers of 256 units, ReLU.
 DEFAULT_NET_ARCH = (256, 256, 256)
-
-
-def clip_grad_norm_per_member(parameters: list[nn.Parameter], max_norm: float) -> None:
-    """Clip the gradient norm of every member of batched networks separately.
-
-    The reference MADDPG clips each agent's gradient to norm 0.5 on its own; the
-    parameters of :class:`CoefficientNet` stack the members along dimension 0, so
-    the norm is taken over the other dimensions and each member is rescaled alone.
-
-    :param parameters: parameters of one or more ``CoefficientNet`` of equal ``n_members``
-    :param max_norm: largest gradient norm of one member
-    """
-    grads = [p.grad for p in parameters if p.grad is not None]
-    if not grads:
-        return
-    squares = th.stack([g.pow(2).reshape(g.shape[0], -1).sum(dim=1) for g in grads]).sum(dim=0)  # [members]
-    scale = (max_norm / (squares.sqrt() + 1e-6)).clamp(max=1.0)
-    for g in grads:
-        g.mul_(scale.reshape(-1, *([1] * (g.dim() - 1))))
 
 
 class MADDPGPolicy(BasePolicy):
@@ -117,12 +99,12 @@ class MADDPGPolicy(BasePolicy):
         n = self.n_agents
         return n * self.obs_dim + n * self.action_dim + (n if self.share_parameters else 0)
 
-    def _make_actor(self) -> CoefficientNet:
+    def _make_actor(self) -> BatchedMlp:
         in_dim = self.obs_dim + (self.n_agents if self.agent_id else 0)
-        return CoefficientNet(in_dim, self.action_dim, self.net_arch, self.activation_fn, self.n_members)
+        return BatchedMlp(in_dim, self.action_dim, self.net_arch, self.activation_fn, self.n_members)
 
-    def _make_critic(self) -> CoefficientNet:
-        return CoefficientNet(self.critic_in_dim, 1, self.net_arch, self.activation_fn, self.n_members)
+    def _make_critic(self) -> BatchedMlp:
+        return BatchedMlp(self.critic_in_dim, 1, self.net_arch, self.activation_fn, self.n_members)
 
     def _build(self, lr_schedule: Schedule) -> None:
         self.actor, self.actor_target = self._make_actor(), self._make_actor()
@@ -155,7 +137,7 @@ class MADDPGPolicy(BasePolicy):
         """One-hot agent ids ``[batch, N, N]``."""
         return one_hot_ids(batch, self.n_agents, like)
 
-    def _members(self, net: CoefficientNet, x: th.Tensor) -> th.Tensor:
+    def _members(self, net: BatchedMlp, x: th.Tensor) -> th.Tensor:
         """Apply ``net`` to per-agent rows ``x`` ``[B, N, in]``: member ``i`` gets row ``i`` (or all rows if shared)."""
         if self.share_parameters:  # agents are batch rows of the single member
             return net(x.unsqueeze(-2)).squeeze(-2)

@@ -18,7 +18,9 @@ from __future__ import annotations
 from typing import Any, ClassVar
 
 import torch as th
+from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.common.utils import polyak_update
 
 from sb3_mqf.common.mixers import MIXERS
@@ -30,36 +32,111 @@ from sb3_mqf.qf.qf import AgentBatch
 class MQF(IQF):
     """Mixed Q-functionals on the agents layout.
 
-    Takes IQF's arguments (see :class:`~sb3_mqf.iqf.iqf.IQF`, including how
-    timesteps are counted on the agents layout) plus:
-
-    :param mixer: ``"vdn"`` (sum) or ``"qmix"`` (state-conditioned monotonic mixing network)
-    :param mixer_kwargs: mixer options, e.g. ``dict(embed_dim=32, hypernet_embed=64)`` for QMIX
-
     The team reward is ``team_reward_weight * sum_i r_i`` (the env's
     ``team_reward_weight``, 1 unless the env says otherwise); the global state the
-    mixer sees is the concatenation of all agents' observations.
+    mixer sees is the concatenation of all agents' observations. Timesteps count
+    agent transitions (:func:`~sb3_mqf.common.utils.indices_per_copy`).
+
+    :param policy: ``"MlpQFunctional"`` (aliases ``"MlpMixedQFunctional"``, ``"MlpPolicy"``) or a
+        :class:`~sb3_mqf.mqf.policies.MixedQFunctionalPolicy` subclass
+    :param env: an agents-layout VecEnv (``make_vec_env(id, layout="agents")``) or a scenario id
+    :param mixer: ``"vdn"`` (sum) or ``"qmix"`` (state-conditioned monotonic mixing network)
+    :param mixer_kwargs: mixer options, e.g. ``dict(embed_dim=32, hypernet_embed=64)`` for QMIX
+    :param learning_rate: Adam learning rate of agents and mixer, constant or schedule
+    :param buffer_size: replay buffer size, in agent transitions
+    :param learning_starts: uniformly random agent transitions before learning starts
+    :param batch_size: joint transitions per minibatch
+    :param tau: soft target update coefficient of agents and mixer
+    :param gamma: discount factor
+    :param train_freq: update the model every ``train_freq`` environment steps
+    :param gradient_steps: gradient steps per update
+    :param action_noise: SB3 action noise added to each agent's greedy action in the scaled space
+    :param share_parameters: one coefficient network for all agents (default), or one per agent
+    :param agent_id: append a one-hot agent id to each agent's observation
+    :param exploration_fraction: fraction of training over which epsilon decays linearly
+    :param exploration_initial_eps: initial probability of a uniformly random action, per agent
+    :param exploration_final_eps: final probability of a uniformly random action, per agent
+    :param loss: ``"mse"`` or ``"huber"``
+    :param max_grad_norm: clip the gradient norm to this value (``None``: no clipping)
+    :param double_q: bootstrap with double Q-learning (see :class:`~sb3_mqf.qf.qf.QF`)
+    :param stats_window_size: episodes averaged for the rollout logs
+    :param tensorboard_log: TensorBoard log folder
+    :param policy_kwargs: policy keyword arguments (``net_arch``, ``basis``, ``rank``, ...)
+    :param verbose: 0 none, 1 info, 2 debug
+    :param seed: random seed (also seeds the env built from an id)
+    :param device: torch device
+    :param _init_setup_model: build the networks at construction
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
         "MlpQFunctional": MlpMixedQFunctional,
         "MlpMixedQFunctional": MlpMixedQFunctional,
+        "MlpPolicy": MlpMixedQFunctional,
     }
     policy: MixedQFunctionalPolicy
 
     def __init__(
         self,
-        policy: Any,
-        env: Any,
+        policy: str | type[MixedQFunctionalPolicy],
+        env: GymEnv | str,
         mixer: str = "vdn",
         mixer_kwargs: dict[str, Any] | None = None,
-        **kwargs: Any,
-    ):
+        learning_rate: float | Schedule = 1e-3,
+        buffer_size: int = 500_000,
+        learning_starts: int = 10_000,
+        batch_size: int = 512,
+        tau: float = 0.005,
+        gamma: float = 0.99,
+        train_freq: int | tuple[int, str] = 1,
+        gradient_steps: int = 1,
+        action_noise: ActionNoise | None = None,
+        share_parameters: bool = True,
+        agent_id: bool = False,
+        exploration_fraction: float = 0.1,
+        exploration_initial_eps: float = 1.0,
+        exploration_final_eps: float = 0.05,
+        loss: str = "mse",
+        max_grad_norm: float | None = None,
+        double_q: bool = False,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+    ) -> None:
         if mixer not in MIXERS:
             raise ValueError(f"Unknown mixer {mixer!r}: valid mixers are {', '.join(MIXERS)}")
-        policy_kwargs = dict(kwargs.pop("policy_kwargs", None) or {})
-        policy_kwargs.update(mixer=mixer, mixer_kwargs=dict(mixer_kwargs or {}))
-        super().__init__(policy, env, policy_kwargs=policy_kwargs, **kwargs)
+        policy_kwargs = {**(policy_kwargs or {}), "mixer": mixer, "mixer_kwargs": dict(mixer_kwargs or {})}
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            buffer_size=buffer_size,
+            learning_starts=learning_starts,
+            batch_size=batch_size,
+            tau=tau,
+            gamma=gamma,
+            train_freq=train_freq,
+            gradient_steps=gradient_steps,
+            action_noise=action_noise,
+            share_parameters=share_parameters,
+            agent_id=agent_id,
+            exploration_fraction=exploration_fraction,
+            exploration_initial_eps=exploration_initial_eps,
+            exploration_final_eps=exploration_final_eps,
+            loss=loss,
+            max_grad_norm=max_grad_norm,
+            double_q=double_q,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            seed=seed,
+            device=device,
+            _init_setup_model=_init_setup_model,
+        )
 
     def _predictions_and_targets(self, batch: AgentBatch) -> tuple[th.Tensor, th.Tensor]:
         """``Q_tot`` ``[B, n_critics, 1]`` and the team target ``y`` ``[B, 1, 1]``."""

@@ -9,7 +9,7 @@ from gymnasium import spaces
 from stable_baselines3.common.type_aliases import Schedule
 
 from sb3_mqf.common.mixers import make_mixer
-from sb3_mqf.common.policies import QFunctionalPolicy
+from sb3_mqf.qf.policies import QFunctionalPolicy
 
 
 class MixedQFunctionalPolicy(QFunctionalPolicy):
@@ -24,7 +24,7 @@ class MixedQFunctionalPolicy(QFunctionalPolicy):
     :param state_dim: size of the global state given to the mixer; by default the
         concatenated observations of all agents (``n_agents * obs_dim``)
 
-    Other parameters: see :class:`~sb3_mqf.common.policies.QFunctionalPolicy`.
+    Other parameters: see :class:`~sb3_mqf.qf.policies.QFunctionalPolicy`.
     """
 
     def __init__(

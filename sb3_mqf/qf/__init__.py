@@ -1,4 +1,4 @@
-from sb3_mqf.qf.policies import MlpQFunctional
+from sb3_mqf.qf.policies import MlpPolicy, MlpQFunctional, QFunctionalPolicy
 from sb3_mqf.qf.qf import QF
 
-__all__ = ["QF", "MlpQFunctional"]
+__all__ = ["QF", "MlpPolicy", "MlpQFunctional", "QFunctionalPolicy"]

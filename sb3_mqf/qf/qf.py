@@ -27,8 +27,8 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedul
 from stable_baselines3.common.utils import LinearSchedule, polyak_update
 from torch.nn import functional as F
 
-from sb3_mqf.common.policies import QFunctionalPolicy, check_action_space
-from sb3_mqf.qf.policies import MlpQFunctional
+from sb3_mqf.common.utils import check_action_space
+from sb3_mqf.qf.policies import MlpQFunctional, QFunctionalPolicy
 
 SelfQF = TypeVar("SelfQF", bound="QF")
 
@@ -50,7 +50,7 @@ class AgentBatch(NamedTuple):
 class QF(OffPolicyAlgorithm):
     """Q-functionals for continuous actions.
 
-    :param policy: ``"MlpQFunctional"`` or a :class:`~sb3_mqf.common.policies.QFunctionalPolicy` subclass
+    :param policy: ``"MlpQFunctional"`` (alias ``"MlpPolicy"``) or a :class:`~sb3_mqf.qf.policies.QFunctionalPolicy` subclass
     :param env: environment (or its gymnasium id) with a bounded Box action space
     :param learning_rate: Adam learning rate, constant or schedule
     :param buffer_size: replay buffer size
@@ -84,7 +84,10 @@ class QF(OffPolicyAlgorithm):
     :param _init_setup_model: build the networks at construction
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpQFunctional": MlpQFunctional}
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
+        "MlpQFunctional": MlpQFunctional,
+        "MlpPolicy": MlpQFunctional,
+    }
     policy: QFunctionalPolicy
     exploration_schedule: Schedule
 

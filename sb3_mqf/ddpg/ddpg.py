@@ -18,129 +18,29 @@ paper's appendix (actor 2.5e-5 with tanh, critic 2.5e-4 with ReLU, 2 x 256).
 Team episode statistics come from the layouts (``info["episode"]`` once per
 copy), so ``rollout/ep_rew_mean`` is the team return, as for the QF family.
 
-Shared by the DDPG family (MADDPG too) and the zoo: :func:`make_action_noise`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any, ClassVar
 
-import numpy as np
 import torch as th
-from gymnasium import spaces
 from stable_baselines3 import DDPG
-from stable_baselines3.common.noise import ActionNoise, NormalActionNoise, OrnsteinUhlenbeckActionNoise
+from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
-from stable_baselines3.common.utils import FloatSchedule, update_learning_rate
-from stable_baselines3.td3.policies import Actor, TD3Policy
+from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
 
-from sb3_mqf.common.multi_agent import require_agents_layout, resolve_env
-from sb3_mqf.common.policies import check_action_space
-
-#: Exploration noises understood by ``noise_type`` (``None``: no noise).
-NOISE_TYPES = ("ornstein-uhlenbeck", "normal")
-
-#: Ornstein-Uhlenbeck mean reversion and time step of the paper's reference DDPG
-#: (the common DDPG implementation it copies: theta 0.2, dt 1e-2; sigma is ``noise_std``).
-OU_THETA = 0.2
-OU_DT = 1e-2
-
-
-def check_noise(noise_type: str | None, noise_std: float) -> None:
-    """Raise a clear ``ValueError`` on an unknown ``noise_type`` or a negative ``noise_std``.
-
-    :param noise_type: one of :data:`NOISE_TYPES` or ``None``
-    :param noise_std: standard deviation of the noise
-    """
-    if noise_type is not None and noise_type not in NOISE_TYPES:
-        raise ValueError(f"unknown noise_type {noise_type!r}; valid noise types: {list(NOISE_TYPES)} or None")
-    if noise_std < 0:
-        raise ValueError(f"noise_std must be >= 0, got {noise_std!r}")
-
-
-def make_action_noise(
-    noise_type: str | None, noise_std: float | Sequence[float], action_space: spaces.Box
-) -> ActionNoise | None:
-    """Build one index's exploration noise (SB3 vectorises it over the VecEnv indices itself).
-
-    :param noise_type: ``"ornstein-uhlenbeck"`` (temporally correlated, the paper's
-        choice for IDDPG and CDDPG), ``"normal"`` (Gaussian), or ``None`` for no noise
-    :param noise_std: standard deviation (``sigma``) of the noise in the scaled
-        ``[-1, 1]`` action space, where SB3 adds it; one number or one per action dimension
-    :param action_space: the action space of one VecEnv index (sets the noise's shape)
-    :return: the noise, or ``None`` when ``noise_type`` is ``None``
-    :raises ValueError: unknown ``noise_type`` or negative ``noise_std``
-    """
-    check_noise(noise_type, float(np.min(noise_std)))
-    if noise_type is None:
-        return None
-    mean = np.zeros(action_space.shape, dtype=np.float32)
-    sigma = np.broadcast_to(np.asarray(noise_std, dtype=np.float32), action_space.shape).copy()
-    if noise_type == "normal":
-        return NormalActionNoise(mean=mean, sigma=sigma)
-    return OrnsteinUhlenbeckActionNoise(mean=mean, sigma=sigma, theta=OU_THETA, dt=OU_DT)
-
-
-class DDPGPolicy(TD3Policy):
-    """SB3's TD3/DDPG policy whose actor may use another hidden activation than the critic.
-
-    The paper's DDPG baselines use tanh in the actor and ReLU in the critic; SB3's
-    ``TD3Policy`` has one ``activation_fn`` for both. Everything else is SB3's.
-
-    :param actor_activation_fn: hidden activation of the actor; ``None`` uses
-        ``activation_fn`` (SB3's behaviour). Takes the rest of ``TD3Policy``'s arguments.
-    """
-
-    def __init__(self, *args: Any, actor_activation_fn: type[nn.Module] | None = None, **kwargs: Any):
-        # Read by make_actor, which TD3Policy.__init__ calls.
-        self.actor_activation_fn = actor_activation_fn
-        super().__init__(*args, **kwargs)
-
-    def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> Actor:
-        actor_kwargs = self._update_features_extractor(self.actor_kwargs, features_extractor)
-        if self.actor_activation_fn is not None:
-            actor_kwargs["activation_fn"] = self.actor_activation_fn
-        return Actor(**actor_kwargs).to(self.device)
-
-    def _get_constructor_parameters(self) -> dict[str, Any]:
-        data = super()._get_constructor_parameters()
-        data["actor_activation_fn"] = self.actor_activation_fn
-        return data
-
-
-class CriticLearningRate:
-    """Mixin for an SB3 off-policy actor-critic: the actors train at ``learning_rate``, the
-    critics at ``critic_learning_rate`` (``None``: the same), both schedules or floats.
-
-    The paper's DDPG family uses two rates; SB3's ``DDPG`` has one. A class using it sets
-    ``critic_learning_rate`` in ``__init__`` and returns its critics' optimizer from
-    ``critic_optimizer``.
-    """
-
-    critic_learning_rate: float | Schedule | None
-    critic_optimizer: th.optim.Optimizer  # a property of the class using the mixin
-
-    def _setup_model(self) -> None:
-        super()._setup_model()  # type: ignore[misc]
-        rate = self.learning_rate if self.critic_learning_rate is None else self.critic_learning_rate  # type: ignore[attr-defined]
-        self.critic_lr_schedule = FloatSchedule(rate)
-        update_learning_rate(self.critic_optimizer, self.critic_lr_schedule(1.0))
-
-    def _update_learning_rate(self, optimizers: list[th.optim.Optimizer] | th.optim.Optimizer) -> None:
-        """Set the critics' optimizer to ``critic_learning_rate`` and every other to ``learning_rate``."""
-        progress = self._current_progress_remaining  # type: ignore[attr-defined]
-        actor_lr, critic_lr = self.lr_schedule(progress), self.critic_lr_schedule(progress)  # type: ignore[attr-defined]
-        self.logger.record("train/learning_rate", actor_lr)  # type: ignore[attr-defined]
-        self.logger.record("train/critic_learning_rate", critic_lr)  # type: ignore[attr-defined]
-        for optimizer in optimizers if isinstance(optimizers, list) else [optimizers]:
-            update_learning_rate(optimizer, critic_lr if optimizer is self.critic_optimizer else actor_lr)
-
-    def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "critic_lr_schedule"]  # type: ignore[misc]
+from sb3_mqf.common.multi_agent import resolve_env
+from sb3_mqf.common.utils import (
+    CriticLearningRate,
+    check_action_space,
+    check_noise,
+    make_action_noise,
+    require_agents_layout,
+)
+from sb3_mqf.ddpg.policies import DDPGPolicy
 
 
 class _LayoutDDPG(CriticLearningRate, DDPG):
@@ -265,11 +165,8 @@ class IDDPG(_LayoutDDPG):
     action and reward. Takes :class:`_LayoutDDPG`'s arguments, whose defaults are the
     paper's 2A2L / 5A5L values (``train_freq`` 50, the paper's ``steps_per_update``).
 
-    On the agents layout SB3 counts one timestep per VecEnv index, i.e. per agent:
-    ``learn(total_timesteps)`` runs ``total_timesteps / n_agents`` environment steps,
-    ``learning_starts`` and ``buffer_size`` count agent transitions too, while
-    ``train_freq`` and ``gradient_steps`` count environment steps (one gradient
-    step then updates on ``batch_size`` agent transitions).
+    Timesteps count agent transitions, ``train_freq`` and ``gradient_steps`` environment steps
+    (:func:`~sb3_mqf.common.utils.indices_per_copy`).
     """
 
     layout = "agents"

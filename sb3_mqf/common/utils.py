@@ -1,0 +1,171 @@
+"""Small pieces shared by the algorithms: space and layout checks, agent rows, exploration noise,
+and a separate critic learning rate for SB3 actor-critics."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.noise import ActionNoise, NormalActionNoise, OrnsteinUhlenbeckActionNoise
+from stable_baselines3.common.type_aliases import Schedule
+from stable_baselines3.common.utils import FloatSchedule, update_learning_rate
+
+#: Exploration noises understood by ``noise_type`` (``None``: no noise).
+NOISE_TYPES = ("ornstein-uhlenbeck", "normal")
+
+#: Ornstein-Uhlenbeck mean reversion and time step of the paper's reference DDPG
+#: (the common DDPG implementation it copies: theta 0.2, dt 1e-2; sigma is ``noise_std``).
+OU_THETA = 0.2
+OU_DT = 1e-2
+
+
+# -- spaces and layouts ------------------------------------------------------------
+
+
+def check_action_space(action_space: spaces.Space, algo: str = "a Q-functional policy") -> None:
+    """Raise a clear ``ValueError`` unless ``action_space`` is a bounded ``Box``.
+
+    Q-functionals sample candidate actions uniformly in the box and DDPG-style actors
+    squash into it, so every algorithm here needs finite bounds.
+
+    :param action_space: the (per-agent or joint) action space
+    :param algo: who needs it, for the message
+    """
+    if not isinstance(action_space, spaces.Box):
+        raise ValueError(
+            f"{algo} needs a continuous Box action space, got {action_space} ({type(action_space).__name__}); "
+            "for discrete actions use SB3's DQN"
+        )
+    if not (np.all(np.isfinite(action_space.low)) and np.all(np.isfinite(action_space.high))):
+        raise ValueError(f"{algo} needs a bounded Box action space with finite bounds, got {action_space}")
+
+
+def require_agents_layout(env: Any, algo: str) -> int:
+    """The number of agents of an agents-layout VecEnv; a clear error for anything else.
+
+    :param env: the resolved env (not ``None``)
+    :param algo: algorithm name, for the message
+    :raises ValueError: an env without ``n_agents`` or of another layout
+    """
+    n_agents = getattr(env, "n_agents", None)
+    if n_agents is None or getattr(env, "layout", None) != "agents":
+        raise ValueError(
+            f"{algo} needs a multi-agent VecEnv with the agents layout "
+            f"(sb3_mqf.envs.make_vec_env(env_id, layout='agents')), got {env!r}"
+        )
+    return int(n_agents)
+
+
+def indices_per_copy(env: Any) -> int:
+    """VecEnv indices per environment copy: ``n_agents`` on the agents layout, else 1.
+
+    **The counting convention.** SB3 counts one timestep per VecEnv index. On the
+    agents layout every agent of every copy is one index, so there ``learn(total_timesteps)``
+    runs ``total_timesteps / n_agents`` environment steps and ``learning_starts`` and
+    ``buffer_size`` count agent transitions, while ``train_freq`` and ``gradient_steps``
+    count VecEnv steps (one step of every copy). This number converts: SB3 timesteps =
+    environment steps * ``indices_per_copy``. It is also the stride between the first
+    indices of two copies, where the layouts report each copy's episode.
+    """
+    return int(env.n_agents) if getattr(env, "layout", None) == "agents" else 1
+
+
+def agent_rows(observation: th.Tensor, n_agents: int, obs_dim: int) -> th.Tensor:
+    """Copy-major VecEnv observation rows (``n_agents`` consecutive rows per copy) as ``[copies, n_agents, obs_dim]``.
+
+    :raises ValueError: when the rows do not hold whole copies
+    """
+    obs = observation.reshape(-1, obs_dim)
+    if obs.shape[0] % n_agents:
+        raise ValueError(
+            f"this policy acts for {n_agents} agents at once: expected a multiple of {n_agents} "
+            f"observation rows (copy-major, as the agents layout gives them), got {obs.shape[0]}"
+        )
+    return obs.reshape(-1, n_agents, obs_dim)
+
+
+def one_hot_ids(batch: int, n_agents: int, like: th.Tensor) -> th.Tensor:
+    """One-hot agent ids ``[batch, n_agents, n_agents]`` with ``like``'s device and dtype."""
+    return th.eye(n_agents, device=like.device, dtype=like.dtype).expand(batch, -1, -1)
+
+
+# -- exploration noise -------------------------------------------------------------
+
+
+def check_noise(noise_type: str | None, noise_std: float) -> None:
+    """Raise a clear ``ValueError`` on an unknown ``noise_type`` or a negative ``noise_std``.
+
+    :param noise_type: one of :data:`NOISE_TYPES` or ``None``
+    :param noise_std: standard deviation of the noise
+    """
+    if noise_type is not None and noise_type not in NOISE_TYPES:
+        raise ValueError(f"unknown noise_type {noise_type!r}; valid noise types: {list(NOISE_TYPES)} or None")
+    if noise_std < 0:
+        raise ValueError(f"noise_std must be >= 0, got {noise_std!r}")
+
+
+def make_action_noise(
+    noise_type: str | None, noise_std: float | Sequence[float], action_space: spaces.Box
+) -> ActionNoise | None:
+    """Build one index's exploration noise (SB3 vectorises it over the VecEnv indices itself).
+
+    :param noise_type: ``"ornstein-uhlenbeck"`` (temporally correlated, the paper's
+        choice for IDDPG and CDDPG), ``"normal"`` (Gaussian), or ``None`` for no noise
+    :param noise_std: standard deviation (``sigma``) of the noise in the scaled
+        ``[-1, 1]`` action space, where SB3 adds it; one number or one per action dimension
+    :param action_space: the action space of one VecEnv index (sets the noise's shape)
+    :return: the noise, or ``None`` when ``noise_type`` is ``None``
+    :raises ValueError: unknown ``noise_type``, negative ``noise_std``, or one ``noise_std``
+        per dimension of the wrong length
+    """
+    check_noise(noise_type, float(np.min(noise_std)))
+    if noise_type is None:
+        return None
+    mean = np.zeros(action_space.shape, dtype=np.float32)
+    try:
+        sigma = np.broadcast_to(np.asarray(noise_std, dtype=np.float32), action_space.shape).copy()
+    except ValueError:
+        raise ValueError(
+            f"noise_std {noise_std!r} does not fit the action shape {action_space.shape}: "
+            "give one number or one per action dimension"
+        ) from None
+    if noise_type == "normal":
+        return NormalActionNoise(mean=mean, sigma=sigma)
+    return OrnsteinUhlenbeckActionNoise(mean=mean, sigma=sigma, theta=OU_THETA, dt=OU_DT)
+
+
+# -- two learning rates ------------------------------------------------------------
+
+
+class CriticLearningRate:
+    """Mixin for an SB3 off-policy actor-critic: the actors train at ``learning_rate``, the
+    critics at ``critic_learning_rate`` (``None``: the same), both schedules or floats.
+
+    The paper's DDPG family uses two rates; SB3's ``DDPG`` has one. A class using it sets
+    ``critic_learning_rate`` in ``__init__`` and returns its critics' optimizer from
+    ``critic_optimizer``.
+    """
+
+    critic_learning_rate: float | Schedule | None
+    critic_optimizer: th.optim.Optimizer  # a property of the class using the mixin
+
+    def _setup_model(self) -> None:
+        super()._setup_model()  # type: ignore[misc]
+        rate = self.learning_rate if self.critic_learning_rate is None else self.critic_learning_rate  # type: ignore[attr-defined]
+        self.critic_lr_schedule = FloatSchedule(rate)
+        update_learning_rate(self.critic_optimizer, self.critic_lr_schedule(1.0))
+
+    def _update_learning_rate(self, optimizers: list[th.optim.Optimizer] | th.optim.Optimizer) -> None:
+        """Set the critics' optimizer to ``critic_learning_rate`` and every other to ``learning_rate``."""
+        progress = self._current_progress_remaining  # type: ignore[attr-defined]
+        actor_lr, critic_lr = self.lr_schedule(progress), self.critic_lr_schedule(progress)  # type: ignore[attr-defined]
+        self.logger.record("train/learning_rate", actor_lr)  # type: ignore[attr-defined]
+        self.logger.record("train/critic_learning_rate", critic_lr)  # type: ignore[attr-defined]
+        for optimizer in optimizers if isinstance(optimizers, list) else [optimizers]:
+            update_learning_rate(optimizer, critic_lr if optimizer is self.critic_optimizer else actor_lr)
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "critic_lr_schedule"]  # type: ignore[misc]

@@ -1,0 +1,4 @@
+from sb3_mqf.ddpg.ddpg import CDDPG, IDDPG
+from sb3_mqf.ddpg.policies import DDPGPolicy, MlpPolicy
+
+__all__ = ["CDDPG", "IDDPG", "DDPGPolicy", "MlpPolicy"]
