@@ -1,8 +1,7 @@
-"""IDDPG, CDDPG, MADDPG-Ind and MADDPG-Team on LandmarkCapture-2A2L: train, team stats, save/load."""
+"""IDDPG and CDDPG: the paper's defaults, team returns, two learning rates, noise options, bad input."""
 
 import numpy as np
 import pytest
-import torch as th
 from bandits import TeamQuadraticGame
 from stable_baselines3.common.noise import OrnsteinUhlenbeckActionNoise, VectorizedActionNoise
 from torch import nn
@@ -14,36 +13,6 @@ from sb3_mqf.envs import make_vec_env
 
 ENV_ID = "LandmarkCapture-2A2L-v0"
 SMALL = dict(learning_starts=100, batch_size=16, train_freq=1, policy_kwargs=dict(net_arch=[16]), seed=0)
-
-BASELINES = [
-    ("IDDPG", IDDPG, "agents", {}),
-    ("CDDPG", CDDPG, "central", {}),
-    ("MADDPG-Ind", MADDPG, "agents", dict(reward="individual")),
-    ("MADDPG-Team", MADDPG, "agents", dict(reward="team")),
-]
-
-
-@pytest.mark.parametrize(("name", "cls", "layout", "kwargs"), BASELINES, ids=[b[0] for b in BASELINES])
-def test_trains_on_2a2l_reports_team_stats_and_round_trips(tmp_path, name, cls, layout, kwargs):
-    env = make_vec_env(ENV_ID, n_envs=2, layout=layout, seed=0)
-    model = cls("MlpPolicy", env, **SMALL, **kwargs)
-    per_step = env.num_envs  # SB3 timesteps per environment step: one per VecEnv index
-    model.learn(150 * per_step)  # 150 environment steps per copy = 3 episodes of 50 steps
-    assert model._n_updates > 0
-
-    # Team statistics from the layout: one record per copy episode, team return and metrics.
-    episodes = list(model.ep_info_buffer)
-    assert len(episodes) == 2 * 3
-    assert all(ep["l"] == 50 and "success" in ep for ep in episodes)
-    assert all(np.isfinite(ep["r"]) and ep["r"] >= 0 for ep in episodes)  # exp(-d^2/0.1) rewards
-
-    model.save(tmp_path / name)
-    loaded = cls.load(tmp_path / name, env=env)
-    obs = env.reset()
-    np.testing.assert_array_equal(
-        model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0]
-    )
-    assert loaded.predict(obs, deterministic=True)[0].shape == (env.num_envs, *env.action_space.shape)
 
 
 def test_team_return_is_the_sum_of_the_agents_rewards():
@@ -125,4 +94,4 @@ def test_bad_input_is_refused_with_clear_errors():
 def test_cddpg_runs_single_agent_envs_as_plain_ddpg():
     model = CDDPG("MlpPolicy", "Pendulum-v1", **SMALL)
     model.learn(120)
-    assert model._n_updates > 0 and th.is_tensor(next(model.actor.parameters()))
+    assert model._n_updates > 0

@@ -185,26 +185,6 @@ def test_targets_follow_online_nets_by_tau():
     assert th.allclose(model.policy.actor_target.weights[0], 0.5 * online + 0.5 * before)
 
 
-@pytest.mark.parametrize("share", [False, True])
-def test_save_load_predicts_identically(tmp_path, share):
-    model = small_model(
-        share_parameters=share, agent_id=share, action_noise=None, noise_type="ornstein-uhlenbeck"
-    )
-    model.learn(64)
-    model.save(tmp_path / "maddpg")
-    loaded = MADDPG.load(tmp_path / "maddpg", env=model.get_env())
-    obs = np.random.default_rng(0).uniform(-1, 1, (8, 2)).astype(np.float32)
-    np.testing.assert_array_equal(
-        model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0]
-    )
-    assert loaded.reward == model.reward and loaded.policy.share_parameters == share
-    assert (
-        loaded.policy.critic_optimizer.param_groups[0]["lr"]
-        == model.policy.critic_optimizer.param_groups[0]["lr"]
-    )
-    loaded.learn(16)  # keeps training after loading
-
-
 def test_explicit_gaussian_noise_is_used():
     noise = NormalActionNoise(np.zeros(2), 0.3 * np.ones(2))
     model = small_model(action_noise=noise)

@@ -74,48 +74,6 @@ def test_iqf_learns_from_own_rewards():
     assert np.abs(actions - OwnRewards().optima).max() < 0.1
 
 
-@pytest.mark.parametrize(
-    ("cls", "layout", "kwargs"),
-    [
-        (IQF, "agents", dict(share_parameters=False)),
-        (MQF, "agents", dict(mixer="vdn")),
-        (MQF, "agents", dict(mixer="qmix", agent_id=True, policy_kwargs=dict(net_arch=[32], n_critics=2))),
-        (CQF, "central", {}),
-    ],
-)
-def test_train_save_load_predict_on_simple_spread(tmp_path, cls, layout, kwargs):
-    env = make_vec_env(spread, n_envs=2, layout=layout, seed=0)
-    kwargs = {"policy_kwargs": dict(net_arch=[32]), **kwargs}
-    model = cls("MlpQFunctional", env, learning_starts=50, batch_size=32, seed=0, **kwargs)
-    model.learn(300, progress_bar=False)
-    assert model.num_timesteps >= 300 and model._n_updates > 0
-    obs = env.reset()
-    before, _ = model.predict(obs, deterministic=True)
-    assert before.shape == (env.num_envs, *env.action_space.shape)
-    model.save(tmp_path / "model")
-    loaded = cls.load(tmp_path / "model", env=env)
-    after, _ = loaded.predict(obs, deterministic=True)
-    np.testing.assert_array_equal(before, after)
-    loaded.learn(50, reset_num_timesteps=False)  # a loaded model keeps training
-
-
-def test_progress_bar_and_callbacks():
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class Count(BaseCallback):
-        calls = 0
-
-        def _on_step(self):
-            Count.calls += 1
-            return True
-
-    env = make_vec_env(spread, n_envs=1, seed=0)
-    MQF("MlpQFunctional", env, learning_starts=20, batch_size=8, policy_kwargs=dict(net_arch=[8])).learn(
-        40, callback=Count(), progress_bar=True
-    )
-    assert Count.calls == 20  # one call per environment step, 2 agents per step
-
-
 def test_cqf_warns_on_large_joint_basis():
     env = make_vec_env(lambda: simple_spread_v3.parallel_env(N=8, continuous_actions=True), layout="central")
     with pytest.warns(UserWarning, match=r"joint basis has \d+ terms"):

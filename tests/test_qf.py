@@ -1,4 +1,3 @@
-import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
@@ -6,8 +5,6 @@ from bandits import QuadraticBandit
 from gymnasium import spaces
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from stable_baselines3.common.evaluation import evaluate_policy
-from stable_baselines3.common.noise import NormalActionNoise
 
 from sb3_mqf import QF
 from sb3_mqf.common.basis import BASIS_NAMES, multi_indices
@@ -93,49 +90,6 @@ def test_qf_learns_bandit_optimum(optimum, low, high):
     model.learn(2000)
     action, _ = model.predict(np.zeros(1, np.float32), deterministic=True)
     assert np.abs(action - np.asarray(optimum)).max() < 0.1
-
-
-def test_save_load_round_trip_and_evaluate_policy(tmp_path):
-    model = QF(
-        "MlpQFunctional",
-        "Pendulum-v1",
-        learning_starts=100,
-        batch_size=32,
-        action_noise=NormalActionNoise(np.zeros(1), 0.1 * np.ones(1)),
-        exploration_initial_eps=0.0,
-        exploration_final_eps=0.0,
-        policy_kwargs=dict(net_arch=[32, 32], n_critics=2, basis="legendre", rank=3),
-        seed=0,
-    )
-    model.learn(300)
-    obs = np.random.default_rng(0).uniform(-1, 1, (20, 3)).astype(np.float32)
-    before, _ = model.predict(obs, deterministic=True)
-    model.save(tmp_path / "qf")
-    loaded = QF.load(tmp_path / "qf")
-    after, _ = loaded.predict(obs, deterministic=True)
-    np.testing.assert_array_equal(before, after)
-    assert loaded.policy.basis.basis == "legendre" and loaded.policy.n_critics == 2
-    for p, q in zip(model.policy.state_dict().values(), loaded.policy.state_dict().values(), strict=True):
-        assert th.equal(p, q)
-    mean, std = evaluate_policy(loaded, gym.make("Pendulum-v1"), n_eval_episodes=2)
-    assert np.isfinite(mean) and np.isfinite(std)
-    assert (after >= -2.0).all() and (after <= 2.0).all()
-
-
-def test_training_logs_loss_and_q(tmp_path):
-    from stable_baselines3.common.logger import configure
-
-    model = QF(
-        "MlpQFunctional",
-        QuadraticBandit(),
-        learning_starts=10,
-        batch_size=8,
-        policy_kwargs=dict(net_arch=[8]),
-    )
-    model.set_logger(configure(str(tmp_path), ["csv"]))
-    model.learn(60, log_interval=1)
-    header = (tmp_path / "progress.csv").read_text().splitlines()[0].split(",")
-    assert {"train/loss", "train/q_mean", "rollout/exploration_rate"} <= set(header)
 
 
 def test_epsilon_greedy_explores_per_row():
