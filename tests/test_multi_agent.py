@@ -85,7 +85,7 @@ def test_layout_and_mixer_errors():
         MQF("MlpQFunctional", make_vec_env(spread, layout="central"))
     with pytest.raises(ValueError, match="needs the 'central' layout"):
         CQF("MlpQFunctional", make_vec_env(spread, layout="agents"))
-    with pytest.raises(ValueError, match="Unknown mixer 'qtran'.*vdn, qmix"):
+    with pytest.raises(ValueError, match="unknown mixer 'qtran'; valid mixers"):
         MQF("MlpQFunctional", make_vec_env(spread), mixer="qtran")
     with pytest.raises(ValueError, match="multi-agent VecEnv with the agents layout"):
         IQF("MlpQFunctional", "Pendulum-v1")

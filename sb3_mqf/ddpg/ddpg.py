@@ -107,13 +107,14 @@ class _LayoutDDPG(CriticLearningRate, DDPG):
         _init_setup_model: bool = True,
     ) -> None:
         algo = type(self).__name__
-        check_noise(noise_type, noise_std)
         env = resolve_env(env, self.layout, algo, seed)
         if env is not None:
             self._check_env(env)
             check_action_space(env.action_space, algo)
-            if action_noise is None:
-                action_noise = make_action_noise(noise_type, noise_std, env.action_space)
+        if env is not None and action_noise is None:
+            action_noise = make_action_noise(noise_type, noise_std, env.action_space)  # checks the settings
+        else:
+            check_noise(noise_type, noise_std)
         if train_freq is None:
             train_freq = self.paper_train_freq
         self.critic_learning_rate = critic_learning_rate

@@ -124,14 +124,15 @@ class MADDPG(CriticLearningRate, OffPolicyAlgorithm):
         algo = type(self).__name__
         if reward not in REWARDS:
             raise ValueError(f"unknown reward {reward!r}; valid rewards: {list(REWARDS)}")
-        check_noise(noise_type, noise_std)
         env = resolve_env(env, self.layout, algo, seed)
         n_agents = None
         if env is not None:
             n_agents = require_agents_layout(env, algo)
             check_action_space(env.action_space, algo)
-            if action_noise is None:
-                action_noise = make_action_noise(noise_type, noise_std, env.action_space)
+        if env is not None and action_noise is None:
+            action_noise = make_action_noise(noise_type, noise_std, env.action_space)  # checks the settings
+        else:
+            check_noise(noise_type, noise_std)
         self.team_reward_weight = float(getattr(env, "team_reward_weight", 1.0)) if env is not None else 1.0
         self.reward = reward
         self.critic_learning_rate = critic_learning_rate

@@ -32,7 +32,7 @@ from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
 from sb3_mqf.common.torch_layers import BatchedMlp
-from sb3_mqf.common.utils import agent_rows, check_action_space, one_hot_ids
+from sb3_mqf.common.utils import agent_rows, one_hot_ids
 
 #: The paper's MADDPG networks: 3 hidden layers of 256 units, ReLU.
 DEFAULT_NET_ARCH = (256, 256, 256)
@@ -69,7 +69,6 @@ class MADDPGPolicy(BasePolicy):
         optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
         optimizer_kwargs: dict[str, Any] | None = None,
     ):
-        check_action_space(action_space, "MADDPG")
         super().__init__(
             observation_space,
             action_space,

@@ -23,7 +23,6 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.common.utils import polyak_update
 
-from sb3_mqf.common.mixers import MIXERS
 from sb3_mqf.iqf.iqf import IQF
 from sb3_mqf.mqf.policies import MixedQFunctionalPolicy, MlpMixedQFunctional
 from sb3_mqf.qf.qf import AgentBatch
@@ -106,8 +105,6 @@ class MQF(IQF):
         device: th.device | str = "auto",
         _init_setup_model: bool = True,
     ) -> None:
-        if mixer not in MIXERS:
-            raise ValueError(f"Unknown mixer {mixer!r}: valid mixers are {', '.join(MIXERS)}")
         policy_kwargs = {**(policy_kwargs or {}), "mixer": mixer, "mixer_kwargs": dict(mixer_kwargs or {})}
         super().__init__(
             policy,

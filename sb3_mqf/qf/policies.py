@@ -21,7 +21,7 @@ from torch import nn
 from sb3_mqf.common.action_sampling import ActionSampler
 from sb3_mqf.common.basis import ActionBasis
 from sb3_mqf.common.torch_layers import BatchedMlp
-from sb3_mqf.common.utils import agent_rows, check_action_space, one_hot_ids
+from sb3_mqf.common.utils import agent_rows, one_hot_ids
 
 DEFAULT_NET_ARCH = (256, 256, 256)
 
@@ -73,7 +73,6 @@ class QFunctionalPolicy(BasePolicy):
         optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
         optimizer_kwargs: dict[str, Any] | None = None,
     ):
-        check_action_space(action_space)
         super().__init__(
             observation_space,
             action_space,

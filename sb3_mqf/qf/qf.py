@@ -19,6 +19,7 @@ from typing import Any, ClassVar, NamedTuple, TypeVar
 import numpy as np
 import torch as th
 from gymnasium import spaces
+from stable_baselines3.common.base_class import maybe_make_env
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
@@ -130,8 +131,10 @@ class QF(OffPolicyAlgorithm):
         ):
             if not 0.0 <= eps <= 1.0:
                 raise ValueError(f"{name} must be a probability in [0, 1], got {eps!r}")
-        if not isinstance(env, str) and env is not None:
-            check_action_space(env.action_space, type(self).__name__)  # before SB3's assertions
+        if isinstance(env, str):  # as SB3 would, here so that the space is checked before SB3 asserts on it
+            env = maybe_make_env(env, verbose)
+        if env is not None:
+            check_action_space(env.action_space, type(self).__name__)
         super().__init__(
             policy,
             env,
@@ -157,8 +160,6 @@ class QF(OffPolicyAlgorithm):
             sde_support=False,
             support_multi_env=True,
         )
-        if getattr(self, "action_space", None) is not None:
-            check_action_space(self.action_space, type(self).__name__)
         self.exploration_fraction = exploration_fraction
         self.exploration_initial_eps = exploration_initial_eps
         self.exploration_final_eps = exploration_final_eps
