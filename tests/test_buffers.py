@@ -12,7 +12,7 @@ from mpe2 import simple_spread_v3
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_mqf.common.buffers import JointReplayBuffer, JointReplayBufferSamples
-from sb3_mqf.envs.vec_env import make_vec_env
+from sb3_mqf.envs import make_vec_env
 
 OBS_SPACE = spaces.Box(-np.inf, np.inf, (3,), np.float32)
 ACT_SPACE = spaces.Box(-1e6, 1e6, (2,), np.float32)

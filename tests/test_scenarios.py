@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 import subprocess
@@ -14,13 +15,8 @@ from mpe2._mpe_utils.core import World
 from pettingzoo.test import parallel_api_test, parallel_seed_test
 
 from sb3_mqf.envs import ENV_IDS, make_env
-from sb3_mqf.envs.landmark_capture import (
-    LandmarkCaptureEnv,
-    has_perfect_matching,
-    max_matching_size,
-    mpe_action_to_force,
-    to_mpe_action,
-)
+from sb3_mqf.envs.landmark_capture import LandmarkCaptureEnv, has_perfect_matching, max_matching_size
+from sb3_mqf.envs.mpe import mpe_action_to_force, to_mpe_action
 from sb3_mqf.envs.multiwalker_legs import LEG_OBS_INDICES, MultiWalkerLegsEnv
 from sb3_mqf.envs.predator_prey import PredatorPreyEnv
 
@@ -281,9 +277,27 @@ def test_success_radius_is_a_parameter() -> None:
 def test_matching() -> None:
     assert max_matching_size(np.array([[1, 1], [1, 0]])) == 2
     assert not has_perfect_matching(np.array([[1, 0], [1, 0]]))
-    # landmark 0 reachable by agents 0, 1; landmark 1 only by agent 0: needs re-routing.
-    assert has_perfect_matching(np.array([[1, 1, 0], [1, 0, 0], [0, 0, 1]]))
+    # landmark 0 reachable by agents 0, 1; landmark 1 only by agent 0. Greedy in landmark order
+    # gives agent 0 to landmark 0 and leaves landmark 1 uncovered; the maximum matching re-routes.
+    greedy_fails = np.array([[1, 1, 0], [1, 0, 0], [0, 0, 1]])
+    assert has_perfect_matching(greedy_fails) and max_matching_size(greedy_fails) == 3
     assert max_matching_size(np.zeros((5, 5), dtype=bool)) == 0
+
+
+def test_matching_size_matches_brute_force() -> None:
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        n_left, n_right = rng.integers(1, 5, size=2)
+        adjacent = rng.random((n_left, n_right)) < 0.4
+        small, large = sorted(adjacent.shape)
+        wide = adjacent if n_left <= n_right else adjacent.T
+        # every matching extends to an injective assignment of the smaller side
+        best = max(
+            sum(wide[i, j] for i, j in enumerate(cols))
+            for cols in itertools.permutations(range(large), small)
+        )
+        assert max_matching_size(adjacent) == best
+        assert has_perfect_matching(adjacent) == (best == n_left)
 
 
 def test_5a5l_landmarks_fixed_on_circle() -> None:

@@ -16,7 +16,8 @@ from stable_baselines3 import DDPG
 from stable_baselines3.common.monitor import get_monitor_files
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-from sb3_mqf.envs.vec_env import CentralVecEnv, MultiAgentVecEnv, make_vec_env
+from sb3_mqf.common.vec_env import CentralVecEnv, MultiAgentVecEnv
+from sb3_mqf.envs import make_vec_env
 
 
 class CounterEnv(ParallelEnv):

@@ -1,13 +1,14 @@
 """Joint replay: samples whole joint transitions of the agents layout.
 
-On the agents layout (:class:`sb3_mqf.envs.vec_env.MultiAgentVecEnv`) every
+On the agents layout (:class:`sb3_mqf.common.vec_env.MultiAgentVecEnv`) every
 agent of every copy is one VecEnv index, ``index = copy * n_agents + agent``,
 and SB3's ``ReplayBuffer`` already stores one row per time step with one
 column per index. :class:`JointReplayBuffer` keeps that storage (and ``add``)
 unchanged and only changes sampling: a sample is ONE copy at ONE time step with
 ALL of its agents, so that a mixer combines Q-values of agents that really
-acted together. (The paper's reference code samples each agent's buffer
-independently and so mixes unrelated transitions; see ``reference.md`` 2.)
+acted together. (The paper's reference code keeps one buffer per agent and
+draws each agent's minibatch indices independently, so the values it sums
+into the team value come from different time steps.)
 """
 
 from __future__ import annotations

@@ -6,11 +6,10 @@ MQF trains per-agent Q-functionals on the team reward through a mixer
 and the decentralised max in the target valid: the max of ``Q_tot`` over joint
 actions is reached at each agent's own argmax.
 
-The global state the mixers condition on is chosen by the algorithm; by
-default it is the concatenation of all agents' observations of the copy
-(``observations.reshape(B, -1)`` of a
-:class:`~sb3_mqf.common.buffers.JointReplayBufferSamples` batch), or the env's
-``state()`` when it has one. VDN ignores it.
+The global state the mixers condition on is the concatenation of all agents'
+observations of the copy (``observations.reshape(B, -1)`` of a
+:class:`~sb3_mqf.common.buffers.JointReplayBufferSamples` batch): the replay
+buffer stores observations only, not the env's ``state()``. VDN ignores it.
 """
 
 from __future__ import annotations

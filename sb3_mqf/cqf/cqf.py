@@ -17,7 +17,7 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
-from sb3_mqf.common.multi_agent import resolve_env
+from sb3_mqf.envs.env_util import resolve_env
 from sb3_mqf.qf.policies import QFunctionalPolicy
 from sb3_mqf.qf.qf import QF
 

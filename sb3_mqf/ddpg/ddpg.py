@@ -32,7 +32,6 @@ from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
 
-from sb3_mqf.common.multi_agent import resolve_env
 from sb3_mqf.common.utils import (
     CriticLearningRate,
     check_action_space,
@@ -41,6 +40,7 @@ from sb3_mqf.common.utils import (
     require_agents_layout,
 )
 from sb3_mqf.ddpg.policies import DDPGPolicy
+from sb3_mqf.envs.env_util import resolve_env
 
 
 class _LayoutDDPG(CriticLearningRate, DDPG):

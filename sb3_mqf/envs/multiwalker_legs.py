@@ -20,18 +20,17 @@ from __future__ import annotations
 import os
 from typing import Any
 
-import gymnasium
 import numpy as np
-from gymnasium import spaces
 
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
-from pettingzoo import ParallelEnv  # noqa: E402
 from pettingzoo.sisl.multiwalker.multiwalker_base import (  # noqa: E402
     FPS,
     VIEWPORT_H,
     VIEWPORT_W,
     MultiWalkerEnv,
 )
+
+from sb3_mqf.envs.scenario_env import ScenarioEnv, StepReturn, check_positive_int  # noqa: E402
 
 __all__ = ["LEG_OBS_INDICES", "MultiWalkerLegsEnv", "multiwalker_legs_2a1w", "multiwalker_legs_4a2w"]
 
@@ -51,7 +50,7 @@ LEG_OBS_INDICES = np.array(
 LEG_ACTION_INDICES = np.array([[0, 1], [2, 3]], dtype=np.int64)
 
 
-class MultiWalkerLegsEnv(ParallelEnv):
+class MultiWalkerLegsEnv(ScenarioEnv):
     """Multiwalker where every leg is an agent.
 
     Agents ``walker_{w}_leg_{l}`` (``l`` 0 or 1, leg ``l`` of walker ``w``)
@@ -94,12 +93,8 @@ class MultiWalkerLegsEnv(ParallelEnv):
     :param render_mode: ``None`` or ``"rgb_array"``.
     """
 
-    metadata: dict[str, Any] = {
-        "render_modes": ["rgb_array"],
-        "render_fps": FPS,
-        "is_parallelizable": True,
-        "name": "multiwalker_legs",
-    }
+    metadata: dict[str, Any] = {**ScenarioEnv.metadata, "render_fps": FPS, "name": "multiwalker_legs"}
+    action_meaning = "hip, knee"
 
     #: Each walker's reward is carried by two legs: halve the sum over legs.
     team_reward_weight: float = 0.5
@@ -118,24 +113,17 @@ class MultiWalkerLegsEnv(ParallelEnv):
         render_mode: str | None = None,
     ) -> None:
         super().__init__()
-        if int(n_walkers) != n_walkers or n_walkers < 1:
-            raise ValueError(f"n_walkers must be a positive integer, got {n_walkers!r}")
+        self.n_walkers = check_positive_int("n_walkers", n_walkers)
         # The start pad is 20 terrain steps and the goal is 10 before the end.
         if int(terrain_length) != terrain_length or terrain_length < 25:
             raise ValueError(f"terrain_length must be an integer >= 25, got {terrain_length!r}")
-        if int(max_cycles) != max_cycles or max_cycles < 1:
-            raise ValueError(f"max_cycles must be a positive integer, got {max_cycles!r}")
+        self.max_cycles = check_positive_int("max_cycles", max_cycles)
         if position_noise < 0 or angle_noise < 0:
             raise ValueError(
                 f"noise levels must be non-negative, got position_noise={position_noise!r}, angle_noise={angle_noise!r}"
             )
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}"
-            )
-        self.n_walkers = int(n_walkers)
+        self._check_render_mode(render_mode)
         self.terrain_length = int(terrain_length)
-        self.max_cycles = int(max_cycles)
         self.render_mode = render_mode
         self.walker_env = MultiWalkerEnv(
             n_walkers=self.n_walkers,
@@ -151,27 +139,16 @@ class MultiWalkerLegsEnv(ParallelEnv):
             max_cycles=self.max_cycles,
             render_mode=render_mode,
         )
-        self.possible_agents = [f"walker_{w}_leg_{leg}" for w in range(self.n_walkers) for leg in range(2)]
-        self.agents: list[str] = []
-        self.observation_spaces = {
-            name: spaces.Box(-np.inf, np.inf, shape=(LEG_OBS_INDICES.shape[1],), dtype=np.float32)
-            for name in self.possible_agents
-        }
-        self.action_spaces = {
-            name: spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32) for name in self.possible_agents
-        }
+        self._set_agents(
+            [f"walker_{w}_leg_{leg}" for w in range(self.n_walkers) for leg in range(2)],
+            LEG_OBS_INDICES.shape[1],
+        )
         self.state_space = self.walker_env.state_space
         self.steps = 0
         self._fell = False
         self._dropped = False
 
     # -- PettingZoo API ------------------------------------------------------
-
-    def observation_space(self, agent: str) -> spaces.Box:
-        return self.observation_spaces[agent]
-
-    def action_space(self, agent: str) -> spaces.Box:
-        return self.action_spaces[agent]
 
     @staticmethod
     def split_observations(walker_obs: np.ndarray) -> np.ndarray:
@@ -195,27 +172,9 @@ class MultiWalkerLegsEnv(ParallelEnv):
         self._dropped = False
         return self._observations(), {name: {} for name in self.agents}
 
-    def step(
-        self, actions: dict[str, Any]
-    ) -> tuple[
-        dict[str, np.ndarray],
-        dict[str, float],
-        dict[str, bool],
-        dict[str, bool],
-        dict[str, dict[str, Any]],
-    ]:
-        if not self.agents:
-            raise RuntimeError("the episode is over (no live agents): call reset() before step()")
-        missing = [name for name in self.agents if name not in actions]
-        if missing:
-            raise ValueError(f"actions are missing for agents {missing}; live agents: {self.agents}")
-        leg_actions = np.stack(
-            [np.asarray(actions[name], dtype=np.float32).reshape(-1) for name in self.possible_agents]
-        )
-        if leg_actions.shape[1] != 2:
-            raise ValueError(
-                f"each leg action must have 2 values (hip, knee), got shape {leg_actions.shape[1:]}"
-            )
+    def step(self, actions: dict[str, Any]) -> StepReturn:
+        # a live episode has all agents (a fall ends it for everybody), in possible_agents order
+        leg_actions = self._stack_actions(actions, np.float32)
         walker_actions = np.clip(leg_actions, -1.0, 1.0).reshape(self.n_walkers, 4)
         for w in range(self.n_walkers):
             self.walker_env.step(walker_actions[w], w, w == self.n_walkers - 1)
@@ -266,8 +225,7 @@ class MultiWalkerLegsEnv(ParallelEnv):
 
     def render(self) -> np.ndarray | None:
         """An ``(H, W, 3)`` ``uint8`` frame in ``rgb_array`` mode; never opens a window."""
-        if self.render_mode is None:
-            gymnasium.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+        if not self._can_render():
             return None
         import pygame
 

@@ -5,7 +5,7 @@ landmarks in a walled arena (paper section 4.1, "Predator-Prey", adapted from
 MPE's ``simple_tag``). Only the predators are PettingZoo agents: the prey is
 an mpe2 agent with an ``action_callback`` (a scripted agent), so it lives in
 ``world.agents`` for the physics but not in ``world.policy_agents``, which is
-what :class:`~sb3_mqf.envs.landmark_capture.MPEParallelEnv` exposes.
+what :class:`~sb3_mqf.envs.mpe.MPEParallelEnv` exposes.
 """
 
 from __future__ import annotations
@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 from mpe2._mpe_utils.core import Action, Agent, Landmark, World
 
-from sb3_mqf.envs.landmark_capture import ClassicWorld, MPEParallelEnv, MPEScenario
+from sb3_mqf.envs.mpe import ClassicWorld, MPEParallelEnv, MPEScenario, make_entity
+from sb3_mqf.envs.scenario_env import check_positive_int
 
 __all__ = [
     "PredatorPreyEnv",
@@ -107,49 +108,53 @@ class PredatorPreyScenario(MPEScenario):
             raise ValueError(
                 f"arena_bound must exceed the prey's spawn area ({self.prey_spawn}) plus its size, got {arena_bound!r}"
             )
-        if int(n_prey_samples) != n_prey_samples or n_prey_samples < 1:
-            raise ValueError(f"n_prey_samples must be a positive integer, got {n_prey_samples!r}")
+        self.n_prey_samples = check_positive_int("n_prey_samples", n_prey_samples)
         self.variant = variant
         self.view_radius = float(view_radius)
         self.capture_reward = float(capture_reward)
         self.distance_penalty = float(distance_penalty)
         self.arena_bound = float(arena_bound)
-        self.n_prey_samples = int(n_prey_samples)
         self.np_random: np.random.Generator = np.random.default_rng()
 
     # -- world ---------------------------------------------------------------
 
     def make_world(self) -> ClassicWorld:
         world = ClassicWorld(bound=self.arena_bound)
-        world.agents = []
-        for i in range(self.n_predators):
-            predator = Agent()
-            predator.name = f"predator_{i}"
-            predator.collide = True
-            predator.silent = True
-            predator.size = 0.075
-            predator.accel = 3.0
-            predator.max_speed = 1.0
-            predator.color = np.array([0.95 - 0.3 * i, 0.05 + 0.3 * i, 0.05 + 0.3 * i])
-            world.agents.append(predator)
-        prey = Agent()
-        prey.name = "prey"
-        prey.collide = True
-        prey.silent = True
-        prey.size = 0.05
-        prey.max_speed = 1.3
-        prey.color = np.array([0.35, 0.85, 0.35])
-        prey.action_callback = self.prey_policy
-        world.agents.append(prey)
-        world.landmarks = []
-        for i in range(self.n_landmarks):
-            landmark = Landmark()
-            landmark.name = f"landmark_{i}"
-            landmark.collide = True
-            landmark.movable = False
-            landmark.size = 0.2
-            landmark.color = np.array([0.25, 0.25, 0.25])
-            world.landmarks.append(landmark)
+        predators = [
+            make_entity(
+                Agent,
+                f"predator_{i}",
+                collide=True,
+                silent=True,
+                size=0.075,
+                accel=3.0,
+                max_speed=1.0,
+                color=np.array([0.95 - 0.3 * i, 0.05 + 0.3 * i, 0.05 + 0.3 * i]),
+            )
+            for i in range(self.n_predators)
+        ]
+        prey = make_entity(
+            Agent,
+            "prey",
+            collide=True,
+            silent=True,
+            size=0.05,
+            max_speed=1.3,
+            color=np.array([0.35, 0.85, 0.35]),
+            action_callback=self.prey_policy,
+        )
+        world.agents = [*predators, prey]
+        world.landmarks = [
+            make_entity(
+                Landmark,
+                f"landmark_{i}",
+                collide=True,
+                movable=False,
+                size=0.2,
+                color=np.array([0.25, 0.25, 0.25]),
+            )
+            for i in range(self.n_landmarks)
+        ]
         return world
 
     def reset_world(self, world: World, np_random: np.random.Generator) -> None:
@@ -282,7 +287,6 @@ class PredatorPreyEnv(MPEParallelEnv):
     """
 
     metadata: dict[str, Any] = {**MPEParallelEnv.metadata, "name": "predator_prey"}
-    team_reward_weight: float = 1.0
 
     def __init__(
         self,

@@ -33,7 +33,6 @@ from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
 from sb3_mqf.common.buffers import JointReplayBuffer, JointReplayBufferSamples
-from sb3_mqf.common.multi_agent import resolve_env
 from sb3_mqf.common.torch_layers import clip_grad_norm_per_member
 from sb3_mqf.common.utils import (
     CriticLearningRate,
@@ -42,6 +41,7 @@ from sb3_mqf.common.utils import (
     make_action_noise,
     require_agents_layout,
 )
+from sb3_mqf.envs.env_util import resolve_env
 from sb3_mqf.maddpg.policies import MADDPGPolicy
 
 SelfMADDPG = TypeVar("SelfMADDPG", bound="MADDPG")
