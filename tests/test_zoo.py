@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import ast
 import json
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -11,12 +14,17 @@ import pytest
 import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 
+from sb3_mqf.common.utils import indices_per_copy
 from sb3_mqf.zoo.algos import ALGOS
+from sb3_mqf.zoo.build import build_model, make_envs, prepare
 from sb3_mqf.zoo.cli import main
 from sb3_mqf.zoo.errors import ZooError
-from sb3_mqf.zoo.hyperparams import CONFIG_DIR, parse_overrides, safe_eval, to_sb3_timesteps
-from sb3_mqf.zoo.stats import mean_ci, t_quantile
-from sb3_mqf.zoo.train import build_model, make_envs, prepare
+from sb3_mqf.zoo.hyperparams import CONFIG_DIR, parse_overrides, to_sb3_timesteps
+from sb3_mqf.zoo.run_folder import load_config
+from sb3_mqf.zoo.safe_eval import safe_eval
+from sb3_mqf.zoo.stats import mean_ci
+
+ROOT = Path(__file__).resolve().parents[1]
 
 ENV = "LandmarkCapture-2A2L-v0"
 #: A tiny MQF: 16-unit coefficient net, 32 sampled actions, learning after 50 env steps.
@@ -60,10 +68,11 @@ def test_every_algorithm_has_a_yaml_with_all_scenarios():
 @pytest.mark.parametrize(("algo", "env_id"), _entries())
 def test_yaml_entry_builds_model_and_env(algo, env_id):
     hyperparams, _ = prepare(algo, env_id, ["buffer_size:1000"])
-    venv, eval_env, factor = make_envs(algo, env_id, hyperparams, seed=0)
+    venv, eval_env = make_envs(algo, env_id, hyperparams, seed=0)
     try:
-        model = build_model(algo, hyperparams, venv, factor, seed=0, device="cpu")
-        assert factor == (venv.n_agents if getattr(venv, "layout", None) == "agents" else 1)
+        model = build_model(algo, hyperparams, venv, seed=0, device="cpu")
+        factor = indices_per_copy(venv)
+        assert factor == (venv.n_agents if ALGOS[algo].layout() == "agents" else 1)
         # The YAML counts environment steps; SB3 gets them times the agents on the agents layout.
         assert model.learning_starts == hyperparams["learning_starts"] * factor
         assert model.buffer_size == 1000 * factor
@@ -122,6 +131,7 @@ def test_parse_overrides():
 
 
 def test_safe_eval_runs_no_code():
+    import torch as th
     import torch.nn as nn
 
     assert safe_eval("dict(net_arch=[64, 64], activation_fn=nn.Tanh)") == {
@@ -129,9 +139,24 @@ def test_safe_eval_runs_no_code():
         "activation_fn": nn.Tanh,
     }
     assert safe_eval("-2 * 1e-3") == pytest.approx(-2e-3)
-    for bad in ["__import__('os').system('true')", "open('x')", "nn.Module.__subclasses__()", "th.load"]:
-        with pytest.raises(ValueError):
+    assert safe_eval("th.optim.Adam") is th.optim.Adam
+    assert safe_eval("(1, 'episode')") == (1, "episode")
+    assert (safe_eval("2e-4"), safe_eval("-1"), safe_eval("inf")) == (2e-4, -1, float("inf"))
+    for bad in [
+        "__import__('os').system('true')",
+        "open('x')",
+        "nn.Module.__subclasses__()",
+        "nn.__dict__",
+        "th.load",
+        "th.load('model.pt')",
+        "lambda: 0",
+        "[x for x in (1, 2)]",
+        "'a' * 3",
+        "list(1)",
+    ]:
+        with pytest.raises(ValueError) as exc:
             safe_eval(bad)
+        assert len(str(exc.value).splitlines()) == 1, bad
 
 
 def test_counting_convention_and_lin_schedule():
@@ -141,18 +166,20 @@ def test_counting_convention_and_lin_schedule():
         "save_freq": None,
     }
     hyperparams, _ = prepare("mqf", ENV, ["learning_rate:lin_1e-3", "buffer_size:100"])
-    venv, eval_env, factor = make_envs("mqf", ENV, hyperparams, seed=0)
-    model = build_model("mqf", hyperparams, venv, factor, seed=0, device="cpu")
+    venv, eval_env = make_envs("mqf", ENV, hyperparams, seed=0)
+    model = build_model("mqf", hyperparams, venv, seed=0, device="cpu")
     assert model.lr_schedule(1.0) == pytest.approx(1e-3) and model.lr_schedule(0.5) == pytest.approx(5e-4)
     venv.close()
     eval_env.close()
 
 
-def test_t_quantile_and_ci():
-    for df, expected in [(1, 12.7062), (2, 4.3027), (4, 2.7764), (30, 2.0423), (10_000, 1.9602)]:
-        assert t_quantile(0.975, df) == pytest.approx(expected, abs=2e-4)
+def test_mean_ci_is_students_t():
+    # t_{0.975, df}: 12.706 for df = 1, 4.303 for df = 2; the sample std of both samples is 1.
     mean, half, n = mean_ci([1.0, 2.0, 3.0])
-    assert (mean, n) == (2.0, 3) and half == pytest.approx(4.3027 * 1.0 / np.sqrt(3), rel=1e-4)
+    assert (mean, n) == (2.0, 3) and half == pytest.approx(4.3027 / np.sqrt(3), rel=1e-4)
+    mean, half, n = mean_ci([0.5, 0.5 + np.sqrt(2)])
+    assert n == 2 and half == pytest.approx(12.7062 / np.sqrt(2), rel=1e-4)
+    assert np.isnan(mean_ci([1.0])[1]) and mean_ci([])[2] == 0
 
 
 def test_cli_end_to_end(tmp_path, monkeypatch, capsys):
@@ -163,7 +190,7 @@ def test_cli_end_to_end(tmp_path, monkeypatch, capsys):
         for name in [f"{ENV}.zip", "config.yml", "evaluations.npz", "evaluations.csv", "0.monitor.csv"]:
             assert (run / name).is_file(), name
         config = yaml.safe_load((run / "config.yml").read_text())
-        assert config["seed"] == seed and config["label"] == "MQF" and config["timestep_factor"] == 2
+        assert config["seed"] == seed and config["label"] == "MQF" and config["indices_per_copy"] == 2
         assert config["timesteps"]["env_steps"]["n_timesteps"] == 300
         assert config["timesteps"]["sb3_timesteps"] == {
             "n_timesteps": 600,
@@ -313,3 +340,44 @@ def test_unknown_yaml_key_names_key_file_and_env(tmp_path, capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip()
     assert f"{conf}: entry '{ENV}': MQF does not take key 'mixr'" in err and len(err.splitlines()) == 1
+
+
+def test_old_configs_read_timestep_factor_as_indices_per_copy(tmp_path):
+    config = {"algo": "mqf", "env": ENV, "seed": 0, "hyperparams": {}, "timestep_factor": 2}
+    (tmp_path / "config.yml").write_text(yaml.safe_dump(config))
+    loaded = load_config(tmp_path)
+    assert loaded["indices_per_copy"] == 2 and "timestep_factor" not in loaded
+
+
+def test_zoo_imports_form_a_dag_with_cli_on_top():
+    zoo = ROOT / "sb3_mqf" / "zoo"
+    for path in zoo.glob("*.py"):
+        imported = {
+            node.module
+            for node in ast.walk(ast.parse(path.read_text()))
+            if isinstance(node, ast.ImportFrom) and node.module
+        }
+        if path.name != "__main__.py":
+            assert "sb3_mqf.zoo.cli" not in imported, path.name
+
+
+def test_pyproject_lists_every_package():
+    """A package mapped to another folder (zoo_configs/) rules out discovery: the list must be complete."""
+    tomllib = pytest.importorskip("tomllib")
+    setuptools = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    on_disk = {
+        ".".join(init.parent.relative_to(ROOT).parts) for init in (ROOT / "sb3_mqf").rglob("__init__.py")
+    }
+    assert set(setuptools["packages"]) == on_disk | {"sb3_mqf.zoo_configs"}
+    assert setuptools["package-dir"]["sb3_mqf.zoo_configs"] == "zoo_configs"
+    assert CONFIG_DIR.resolve() == (ROOT / "zoo_configs").resolve()  # the editable install reads the checkout
+
+
+def test_python_dash_m_runs_the_cli():
+    result = subprocess.run(
+        [sys.executable, "-m", "sb3_mqf.zoo", "train", "--algo", "nope", "--env", ENV],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert result.returncode == 2 and "unknown algorithm 'nope'" in result.stderr

@@ -9,8 +9,9 @@ own names and files, so that each cell of the paper's tables is one
 (``reward: team``). The variant argument is written in the YAML entry, never
 hidden here, so the saved ``config.yml`` of a run says exactly what ran.
 
-Classes are imported on first use: importing the registry costs no torch, and
-algorithms that another module adds later are found by their import path.
+Classes are named by their import path and imported on first use, so an
+algorithm the installed package lacks is one line of error
+(:meth:`AlgoSpec.load_class`), not a failed import of the registry.
 """
 
 from __future__ import annotations

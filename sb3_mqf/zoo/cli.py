@@ -5,7 +5,7 @@ Flags are named as rl-baselines3-zoo names them (``--algo``, ``--env``, ``-n``,
 ``--eval-freq``, ``--eval-episodes``, ``--save-freq``, ``-tb``, ``--device``,
 ``--progress``), plus ``--seeds`` / ``--n-jobs`` for several seeds in parallel
 processes and ``--resume``. Every user error ends in one line on stderr and
-exit status 2, never a traceback.
+exit status 2, never a traceback. ``python -m sb3_mqf.zoo`` runs the same command.
 """
 
 from __future__ import annotations
@@ -17,6 +17,10 @@ from typing import Any, NoReturn
 
 from sb3_mqf.zoo.algos import ALGOS
 from sb3_mqf.zoo.errors import ZooError
+from sb3_mqf.zoo.evaluate import evaluate_command
+from sb3_mqf.zoo.plot import plot_command
+from sb3_mqf.zoo.report import report_command
+from sb3_mqf.zoo.train import train
 
 __all__ = ["build_parser", "main"]
 
@@ -37,8 +41,8 @@ def _add_train(sub: Any) -> None:
         "train",
         help="train an algorithm on an env with its zoo_configs/ hyperparameters",
         description="Train one run per seed. Counts (-n, --eval-freq, --save-freq and the YAML's n_timesteps, "
-        "learning_starts, buffer_size) are environment steps; they are converted to SB3 timesteps "
-        "(x n_agents on the agents layout) and both are saved in the run's config.yml.",
+        "learning_starts, buffer_size) are environment steps; the run's config.yml also gives them in SB3 "
+        "timesteps.",
     )
     p.add_argument("--algo", help=f"algorithm: {', '.join(ALGOS)}")
     p.add_argument("--env", help="env id, e.g. LandmarkCapture-2A2L-v0 (Pendulum-v1 for qf)")
@@ -92,8 +96,6 @@ def _add_train(sub: Any) -> None:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from sb3_mqf.zoo.train import train
-
     if args.resume is None and (not args.algo or not args.env):
         raise ZooError("train needs --algo and --env (or --resume RUN_DIR)")
     if args.n_jobs < 1:
@@ -128,13 +130,7 @@ def _add_evaluate(sub: Any) -> None:
     p.add_argument("--checkpoint", action="store_true", help="evaluate checkpoint.zip, not the final model")
     p.add_argument("--no-save", action="store_true", help="do not write final_evaluation.json")
     p.add_argument("--device", default="auto")
-    p.set_defaults(func=_evaluate)
-
-
-def _evaluate(args: argparse.Namespace) -> int:
-    from sb3_mqf.zoo.evaluate import evaluate_command
-
-    return evaluate_command(args)
+    p.set_defaults(func=evaluate_command)
 
 
 def _add_plot(sub: Any) -> None:
@@ -148,13 +144,7 @@ def _add_plot(sub: Any) -> None:
     p.add_argument("--metric", default="reward", help="reward (team reward) or a metric such as success")
     p.add_argument("-o", "--output", default=None, help="PNG path (default <log_folder>/<env>_<metric>.png)")
     p.add_argument("--title", default=None)
-    p.set_defaults(func=_plot)
-
-
-def _plot(args: argparse.Namespace) -> int:
-    from sb3_mqf.zoo.plot import plot_command
-
-    return plot_command(args)
+    p.set_defaults(func=plot_command)
 
 
 def _add_report(sub: Any) -> None:
@@ -167,13 +157,7 @@ def _add_report(sub: Any) -> None:
     p.add_argument("--table", choices=("1", "2", "all"), default="all")
     p.add_argument("--env", nargs="+", default=None, help="only the columns of these env ids")
     p.add_argument("-o", "--output", default=None, help="Markdown file (default: print)")
-    p.set_defaults(func=_report)
-
-
-def _report(args: argparse.Namespace) -> int:
-    from sb3_mqf.zoo.report import report_command
-
-    return report_command(args)
+    p.set_defaults(func=report_command)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -204,7 +188,3 @@ def main(argv: Sequence[str] | None = None, callbacks: Sequence[Any] | None = No
     except ZooError as exc:
         print(f"sb3-mqf {args.command}: error: {exc}", file=sys.stderr)
         raise SystemExit(USAGE_ERROR) from None
-
-
-if __name__ == "__main__":
-    sys.exit(main())

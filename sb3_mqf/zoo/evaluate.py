@@ -2,75 +2,38 @@
 
 The paper's final numbers average 10 000 greedy test episodes after
 training; the default here is 100 (``-n 10000`` for the paper's protocol).
-The interval is Student's t over episodes, ``mean +- t_{0.975, n-1} s / sqrt(n)``
-(:mod:`sb3_mqf.zoo.stats`). The result also goes to
-``<run>/final_evaluation.json``, which ``sb3-mqf report`` prefers over the
-last training-time evaluation.
+The interval is Student's t over episodes (:func:`sb3_mqf.zoo.stats.mean_ci`).
+The result also goes to ``<run>/final_evaluation.json``, which
+``sb3-mqf report`` prefers over the last training-time evaluation.
 """
 
 from __future__ import annotations
 
-import json
 import math
-import re
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from sb3_mqf.zoo.algos import get_algo
+from sb3_mqf.zoo.build import make_env
 from sb3_mqf.zoo.errors import ZooError
+from sb3_mqf.zoo.run_folder import CHECKPOINT, find_run, load_config, model_file, write_final_evaluation
 from sb3_mqf.zoo.stats import mean_ci
-from sb3_mqf.zoo.train import env_layout, load_config
 
-__all__ = ["FINAL_EVALUATION", "evaluate_command", "evaluate_run", "find_run", "load_model", "write_gif"]
-
-FINAL_EVALUATION = "final_evaluation.json"
-
-
-def find_run(log_folder: str, algo: str, env_id: str, exp_id: int = 0) -> Path:
-    """rl-zoo's ``-f logs --algo A --env E --exp-id N``: the run folder (``exp_id`` 0: the latest)."""
-    get_algo(algo)
-    root = Path(log_folder) / algo
-    pattern = re.compile(rf"^{re.escape(env_id)}_(\d+)$")
-    runs = sorted(
-        (int(m.group(1)), p)
-        for p in (root.iterdir() if root.is_dir() else [])
-        if (m := pattern.match(p.name))
-    )
-    if not runs:
-        raise ZooError(f"no runs of {algo} on {env_id} under {root}")
-    if exp_id == 0:
-        return runs[-1][1]
-    for number, path in runs:
-        if number == exp_id:
-            return path
-    raise ZooError(f"no run {env_id}_{exp_id} under {root}; runs: {', '.join(p.name for _, p in runs)}")
+__all__ = ["evaluate_command", "evaluate_run", "load_model", "write_gif"]
 
 
 def load_model(
     run_dir: Path, config: dict[str, Any], env: Any, checkpoint: bool = False, device: str = "auto"
-):
+) -> Any:
     """Load the run's final model (``<env_id>.zip``), or its ``checkpoint.zip``."""
-    from sb3_mqf.zoo.callbacks import CHECKPOINT
-
-    path = run_dir / (CHECKPOINT if checkpoint else f"{config['env']}.zip")
+    path = run_dir / (CHECKPOINT if checkpoint else model_file(config["env"]))
     if not path.is_file():
         hint = "" if checkpoint else " (the run has not finished; try --checkpoint)"
         raise ZooError(f"{run_dir}: no model file {path.name}{hint}")
     cls = get_algo(config["algo"]).load_class()
     return cls.load(path, env=env, device=device)
-
-
-def _make_env(config: dict[str, Any], n_envs: int, seed: int, render_mode: str | None = None) -> Any:
-    from sb3_mqf.envs.vec_env import make_vec_env
-
-    env_kwargs = dict(config["hyperparams"].get("env_kwargs") or {})
-    if render_mode is not None:
-        env_kwargs["render_mode"] = render_mode
-    return make_vec_env(
-        config["env"], n_envs=n_envs, layout=env_layout(config["algo"]), seed=seed, env_kwargs=env_kwargs
-    )
 
 
 def evaluate_run(
@@ -86,7 +49,7 @@ def evaluate_run(
 
     run_dir = Path(run_dir)
     config = load_config(run_dir)
-    env = _make_env(config, n_envs, seed)
+    env = make_env(config["algo"], config["env"], config["hyperparams"], n_envs, seed)
     try:
         model = load_model(run_dir, config, env, checkpoint, device)
         episodes = collect_episodes(model, env, n_episodes, deterministic=True)
@@ -112,7 +75,7 @@ def write_gif(
 
     run_dir = Path(run_dir)
     config = load_config(run_dir)
-    env = _make_env(config, 1, seed, render_mode="rgb_array")
+    env = make_env(config["algo"], config["env"], config["hyperparams"], 1, seed, "rgb_array")
     try:
         model = load_model(run_dir, config, env, checkpoint)
         obs = env.reset()
@@ -139,6 +102,7 @@ def evaluate_command(args: Any) -> int:
     if args.run_dir is not None:
         run_dir = Path(args.run_dir)
     elif args.algo and args.env:
+        get_algo(args.algo)
         run_dir = find_run(args.log_folder, args.algo, args.env, args.exp_id)
     else:
         raise ZooError("evaluate needs a run folder, or --algo and --env (with -f and --exp-id)")
@@ -159,7 +123,7 @@ def evaluate_command(args: Any) -> int:
             "checkpoint": args.checkpoint,
             "metrics": summary,
         }
-        (run_dir / FINAL_EVALUATION).write_text(json.dumps(out, indent=2, allow_nan=True))
+        write_final_evaluation(run_dir, out)
     if args.gif:
         frames = write_gif(run_dir, args.gif, args.seed, args.fps, args.checkpoint)
         print(f"wrote {args.gif} ({frames} frames)")

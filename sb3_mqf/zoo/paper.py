@@ -1,11 +1,12 @@
-"""The paper's Tables 1 and 2 (Findik & Ahmadzadeh, "Mixed Q-Functionals"): mean +- 95% CI over runs.
+"""The paper's Tables 1 and 2: mean +- 95% CI over runs, for ``sb3-mqf report --paper``.
 
-Copied from the paper (``../shared/seed``, tables ``experiment_results_mpe``
-and ``experiment_results_walker``; ``../shared/reference.md`` section 5). Each
-number is the final evaluation averaged over 10 000 greedy test episodes;
-the interval is over runs (3 to 10 per scenario, see the appendix). Metric
-names are the keys our scenarios report: ``reward`` (team reward),
-``success``, ``captures``, ``captures_3``, ``balanced``.
+The numbers are copied from Table 1 (multi-agent particle environments) and
+Table 2 (multi-walker legs) of the paper, Findik & Ahmadzadeh, "Mixed
+Q-Functionals". Each is the final evaluation averaged over 10 000 greedy
+test episodes; the interval is over runs (3 to 10 per scenario, see the
+paper's appendix). Metric names are the keys our scenarios report:
+``reward`` (team reward), ``success``, ``captures``, ``captures_3``,
+``balanced``.
 """
 
 from __future__ import annotations

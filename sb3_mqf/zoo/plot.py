@@ -17,7 +17,7 @@ import numpy as np
 
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.paper import METHODS, METRIC_NAMES
-from sb3_mqf.zoo.runs import Run, check_one_budget, find_runs
+from sb3_mqf.zoo.run_folder import EVALUATIONS_NPZ, Run, check_one_budget, find_runs
 from sb3_mqf.zoo.stats import mean_ci
 
 __all__ = ["curves", "plot_command", "plot_curves"]
@@ -79,7 +79,7 @@ def plot_command(args: Any) -> int:
     runs = find_runs(args.log_folder, args.env)
     if args.algos:
         runs = [r for r in runs if r.config["algo"] in args.algos]
-    runs = [r for r in runs if (r.path / "evaluations.npz").is_file()]
+    runs = [r for r in runs if (r.path / EVALUATIONS_NPZ).is_file()]
     if not runs:
         raise ZooError(f"no evaluated runs of {args.env} under {args.log_folder}")
     check_one_budget(runs)

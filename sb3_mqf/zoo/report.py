@@ -17,7 +17,7 @@ from typing import Any
 
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.paper import METHODS, METRIC_NAMES, PAPER, TABLES
-from sb3_mqf.zoo.runs import Run, check_one_budget, find_runs
+from sb3_mqf.zoo.run_folder import Run, check_one_budget, find_runs
 from sb3_mqf.zoo.stats import mean_ci
 
 __all__ = ["cell_values", "render_table", "report_command"]

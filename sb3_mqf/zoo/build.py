@@ -1,0 +1,149 @@
+"""From ``--algo``, ``--env`` and overrides to a run's envs and model.
+
+Everything here that can fail on user input raises :class:`ZooError` before
+any run folder exists (:func:`prepare`), or names the algorithm when its
+constructor refuses a value (:func:`build_model`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from sb3_mqf.zoo.algos import get_algo
+from sb3_mqf.zoo.errors import ZooError
+from sb3_mqf.zoo.hyperparams import algo_kwargs, load_entry, parse_overrides, validate_keys
+
+__all__ = [
+    "EVAL_SEED_OFFSET",
+    "build_model",
+    "check_env_id",
+    "env_layout",
+    "make_env",
+    "make_envs",
+    "prepare",
+]
+
+#: The evaluation env of a run with seed ``s`` is seeded ``s + EVAL_SEED_OFFSET``.
+EVAL_SEED_OFFSET = 10_000
+
+
+def check_env_id(env_id: str, layout: str, algo: str) -> None:
+    """Refuse env ids the algorithm cannot run, listing the valid ones.
+
+    Multi-agent algorithms run the six scenarios; QF runs registered
+    gymnasium ids (it is single-agent).
+    """
+    import gymnasium as gym
+
+    from sb3_mqf.envs.registry import ENV_IDS
+
+    if layout == "single":
+        if env_id in ENV_IDS:
+            raise ZooError(
+                f"{algo} is single-agent and cannot run the multi-agent scenario {env_id!r}; "
+                "use iqf, cqf or mqf, or a gymnasium id such as Pendulum-v1"
+            )
+        if env_id not in gym.envs.registry:
+            raise ZooError(
+                f"unknown env id {env_id!r}; {algo} runs registered gymnasium ids, e.g. Pendulum-v1"
+            )
+    elif env_id not in ENV_IDS:
+        raise ZooError(f"unknown env id {env_id!r}; valid env ids for {algo}: {', '.join(ENV_IDS)}")
+
+
+def prepare(
+    algo: str,
+    env_id: str,
+    hyperparams: list[str] | None = None,
+    conf_file: str | None = None,
+    n_timesteps: int | None = None,
+) -> tuple[dict[str, Any], Path]:
+    """Load, merge and validate the entry of ``env_id`` for ``algo``.
+
+    :param algo: algorithm name
+    :param env_id: env id
+    :param hyperparams: ``--hyperparams`` entries (override the YAML's keys)
+    :param conf_file: ``--conf-file`` (default ``zoo_configs/<algo>.yml``)
+    :param n_timesteps: ``-n`` (overrides the entry's ``n_timesteps``; environment steps)
+    :return: the merged hyperparameters (environment-step units) and the YAML path
+    :raises ZooError: on any bad input
+    """
+    spec = get_algo(algo)
+    cls = spec.load_class()
+    check_env_id(env_id, spec.layout(), algo)
+    entry, path = load_entry(algo, env_id, conf_file)
+    overrides = parse_overrides(hyperparams)
+    merged = {**entry, **overrides}
+    sources = dict.fromkeys(overrides, "--hyperparams")
+    if n_timesteps is not None:
+        if n_timesteps <= 0:
+            raise ZooError(f"-n/--n-timesteps must be positive, got {n_timesteps}")
+        merged["n_timesteps"] = int(n_timesteps)
+    validate_keys(merged, cls, env_id, path, sources)
+    return merged, path
+
+
+def env_layout(algo: str) -> str:
+    """The ``make_vec_env`` layout of ``algo`` (single-agent QF: gymnasium ids ignore the layout)."""
+    layout = get_algo(algo).layout()
+    return "agents" if layout == "single" else layout
+
+
+def make_env(
+    algo: str,
+    env_id: str,
+    hyperparams: dict[str, Any],
+    n_envs: int,
+    seed: int,
+    render_mode: str | None = None,
+) -> Any:
+    """A VecEnv of ``algo``'s layout with the entry's ``env_kwargs``.
+
+    :raises ZooError: when the env refuses its ``env_kwargs``
+    """
+    from sb3_mqf.envs import make_vec_env
+
+    env_kwargs = dict(hyperparams.get("env_kwargs") or {})
+    if render_mode is not None:
+        env_kwargs["render_mode"] = render_mode
+    try:
+        return make_vec_env(env_id, n_envs=n_envs, layout=env_layout(algo), seed=seed, env_kwargs=env_kwargs)
+    except (TypeError, ValueError) as exc:
+        raise ZooError(f"cannot build {env_id!r} with env_kwargs {env_kwargs}: {exc}") from None
+
+
+def make_envs(algo: str, env_id: str, hyperparams: dict[str, Any], seed: int) -> tuple[Any, Any]:
+    """The training VecEnv (``n_envs`` copies) and the evaluation VecEnv (one copy, seed + 10 000).
+
+    Training episodes are written to the run folder by
+    :class:`~sb3_mqf.zoo.callbacks.MonitorCallback`, not by ``monitor_dir``,
+    so that every layout's monitor files have the scenario metrics as columns.
+    """
+    venv = make_env(algo, env_id, hyperparams, int(hyperparams.get("n_envs", 1)), seed)
+    return venv, make_env(algo, env_id, hyperparams, 1, seed + EVAL_SEED_OFFSET)
+
+
+def build_model(
+    algo: str,
+    hyperparams: dict[str, Any],
+    venv: Any,
+    seed: int | None,
+    device: str = "auto",
+    tensorboard_log: str | None = None,
+    verbose: int = 0,
+) -> Any:
+    """Construct the algorithm from a merged entry on ``venv``, its counts converted to SB3 timesteps.
+
+    :raises ZooError: when the constructor refuses a value (the message names the algorithm)
+    """
+    from sb3_mqf.common.utils import indices_per_copy
+
+    cls = get_algo(algo).load_class()
+    policy, kwargs = algo_kwargs(cls, hyperparams, indices_per_copy(venv), venv.action_space)
+    try:
+        return cls(
+            policy, venv, seed=seed, device=device, tensorboard_log=tensorboard_log, verbose=verbose, **kwargs
+        )
+    except (TypeError, ValueError, KeyError) as exc:
+        raise ZooError(f"{cls.__name__}: {' '.join(str(exc).split())}") from None
