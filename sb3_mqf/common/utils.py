@@ -1,4 +1,4 @@
-"""Small pieces shared by the algorithms: space and layout checks, agent rows, exploration noise,
+"""Small pieces shared by the algorithms: space and layout checks, exploration noise,
 and a separate critic learning rate for SB3 actor-critics."""
 
 from __future__ import annotations
@@ -71,25 +71,6 @@ def indices_per_copy(env: Any) -> int:
     indices of two copies, where the layouts report each copy's episode.
     """
     return int(env.n_agents) if getattr(env, "layout", None) == "agents" else 1
-
-
-def agent_rows(observation: th.Tensor, n_agents: int, obs_dim: int) -> th.Tensor:
-    """Copy-major VecEnv observation rows (``n_agents`` consecutive rows per copy) as ``[copies, n_agents, obs_dim]``.
-
-    :raises ValueError: when the rows do not hold whole copies
-    """
-    obs = observation.reshape(-1, obs_dim)
-    if obs.shape[0] % n_agents:
-        raise ValueError(
-            f"this policy acts for {n_agents} agents at once: expected a multiple of {n_agents} "
-            f"observation rows (copy-major, as the agents layout gives them), got {obs.shape[0]}"
-        )
-    return obs.reshape(-1, n_agents, obs_dim)
-
-
-def one_hot_ids(batch: int, n_agents: int, like: th.Tensor) -> th.Tensor:
-    """One-hot agent ids ``[batch, n_agents, n_agents]`` with ``like``'s device and dtype."""
-    return th.eye(n_agents, device=like.device, dtype=like.dtype).expand(batch, -1, -1)
 
 
 # -- exploration noise -------------------------------------------------------------

@@ -24,21 +24,19 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
+from stable_baselines3.common.type_aliases import Schedule
 from torch import nn
 
+from sb3_mqf.common.policies import AgentsPolicy
 from sb3_mqf.common.torch_layers import BatchedMlp
-from sb3_mqf.common.utils import agent_rows, one_hot_ids
 
 #: The paper's MADDPG networks: 3 hidden layers of 256 units, ReLU.
 DEFAULT_NET_ARCH = (256, 256, 256)
 
 
-class MADDPGPolicy(BasePolicy):
+class MADDPGPolicy(AgentsPolicy):
     """Actors, centralised critics and their target copies for ``n_agents`` homogeneous agents.
 
     :param observation_space: one agent's observation space (the agents layout's)
@@ -72,19 +70,14 @@ class MADDPGPolicy(BasePolicy):
         super().__init__(
             observation_space,
             action_space,
-            optimizer_class=optimizer_class,
-            optimizer_kwargs=optimizer_kwargs,
-            squash_output=True,
+            DEFAULT_NET_ARCH if net_arch is None else net_arch,
+            activation_fn,
+            n_agents,
+            share_parameters,
+            agent_id,
+            optimizer_class,
+            optimizer_kwargs,
         )
-        if not isinstance(n_agents, int) or n_agents < 1:
-            raise ValueError(f"n_agents must be an integer >= 1, got {n_agents!r}")
-        self.net_arch = list(DEFAULT_NET_ARCH if net_arch is None else net_arch)
-        self.activation_fn = activation_fn
-        self.n_agents = n_agents
-        self.share_parameters = share_parameters
-        self.agent_id = agent_id
-        self.obs_dim = int(np.prod(observation_space.shape))
-        self.action_dim = int(np.prod(action_space.shape))
         self._build(lr_schedule)
 
     @property
@@ -99,42 +92,22 @@ class MADDPGPolicy(BasePolicy):
         return n * self.obs_dim + n * self.action_dim + (n if self.share_parameters else 0)
 
     def _make_actor(self) -> BatchedMlp:
-        in_dim = self.obs_dim + (self.n_agents if self.agent_id else 0)
-        return BatchedMlp(in_dim, self.action_dim, self.net_arch, self.activation_fn, self.n_members)
+        return BatchedMlp(
+            self.agent_input_dim, self.action_dim, self.net_arch, self.activation_fn, self.n_members
+        )
 
     def _make_critic(self) -> BatchedMlp:
         return BatchedMlp(self.critic_in_dim, 1, self.net_arch, self.activation_fn, self.n_members)
 
     def _build(self, lr_schedule: Schedule) -> None:
-        self.actor, self.actor_target = self._make_actor(), self._make_actor()
-        self.critic, self.critic_target = self._make_critic(), self._make_critic()
-        for net, target in ((self.actor, self.actor_target), (self.critic, self.critic_target)):
-            target.load_state_dict(net.state_dict())
-            target.requires_grad_(False)
-            target.train(False)
+        self.actor, self.critic = self._make_actor(), self._make_critic()
+        self.actor_target = self.frozen_copy(self._make_actor(), self.actor)
+        self.critic_target = self.frozen_copy(self._make_critic(), self.critic)
         lr = lr_schedule(1)
         self.actor_optimizer = self.optimizer_class(self.actor.parameters(), lr=lr, **self.optimizer_kwargs)
         self.critic_optimizer = self.optimizer_class(self.critic.parameters(), lr=lr, **self.optimizer_kwargs)
 
-    def _get_constructor_parameters(self) -> dict[str, Any]:
-        data = super()._get_constructor_parameters()
-        data.update(
-            net_arch=self.net_arch,
-            activation_fn=self.activation_fn,
-            n_agents=self.n_agents,
-            share_parameters=self.share_parameters,
-            agent_id=self.agent_id,
-            lr_schedule=self._dummy_schedule,
-            optimizer_class=self.optimizer_class,
-            optimizer_kwargs=self.optimizer_kwargs,
-        )
-        return data
-
     # -- networks ------------------------------------------------------------
-
-    def _ids(self, batch: int, like: th.Tensor) -> th.Tensor:
-        """One-hot agent ids ``[batch, N, N]``."""
-        return one_hot_ids(batch, self.n_agents, like)
 
     def _members(self, net: BatchedMlp, x: th.Tensor) -> th.Tensor:
         """Apply ``net`` to per-agent rows ``x`` ``[B, N, in]``: member ``i`` gets row ``i`` (or all rows if shared)."""
@@ -148,11 +121,7 @@ class MADDPGPolicy(BasePolicy):
         :param obs: observations ``[B, N, obs_dim]`` (or anything reshapeable to it)
         :param target: use the target actors
         """
-        batch = obs.shape[0]
-        x = obs.reshape(batch, self.n_agents, self.obs_dim).float()
-        if self.agent_id:
-            x = th.cat([x, self._ids(batch, x)], dim=-1)
-        return th.tanh(self._members(self.actor_target if target else self.actor, x))
+        return th.tanh(self._members(self.actor_target if target else self.actor, self.agent_inputs(obs)))
 
     def critic_input(self, obs: th.Tensor, joint_actions: th.Tensor) -> th.Tensor:
         """The input of every agent's critic, ``[B, N, critic_in_dim]``; row ``i`` is critic ``i``'s.
@@ -170,7 +139,7 @@ class MADDPGPolicy(BasePolicy):
             acts = joint_actions.reshape(batch, n, n * self.action_dim).float()
         parts = [states, acts]
         if self.share_parameters:
-            parts.append(self._ids(batch, states))
+            parts.append(self.one_hot_ids(batch, states))
         return th.cat(parts, dim=-1)
 
     def q_values(self, obs: th.Tensor, joint_actions: th.Tensor, target: bool = False) -> th.Tensor:
@@ -201,16 +170,9 @@ class MADDPGPolicy(BasePolicy):
 
     # -- acting ----------------------------------------------------------------
 
-    def forward(self, obs: th.Tensor, deterministic: bool = True) -> th.Tensor:
-        return self._predict(obs, deterministic=deterministic)
-
-    def _predict(self, observation: PyTorchObs, deterministic: bool = True) -> th.Tensor:
-        """Scaled actions of copy-major observation rows (``n_agents`` consecutive rows per copy).
-
-        The actors are deterministic; exploration noise is added by the algorithm.
-        """
-        obs = agent_rows(observation, self.n_agents, self.obs_dim)  # type: ignore[arg-type]
-        return self.actions(obs).reshape(-1, self.action_dim)
+    def act(self, obs: th.Tensor, deterministic: bool) -> th.Tensor:
+        """The actors' actions; they are deterministic, exploration noise is added by the algorithm."""
+        return self.actions(obs)
 
     def set_training_mode(self, mode: bool) -> None:
         self.actor.train(mode)

@@ -11,22 +11,22 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
+from stable_baselines3.common.type_aliases import Schedule
 from torch import nn
 
 from sb3_mqf.common.action_sampling import ActionSampler
 from sb3_mqf.common.basis import ActionBasis
+from sb3_mqf.common.policies import AgentsPolicy
 from sb3_mqf.common.torch_layers import BatchedMlp
-from sb3_mqf.common.utils import agent_rows, one_hot_ids
 
 DEFAULT_NET_ARCH = (256, 256, 256)
+#: Q-values per block of the max over candidates: 4 MB of float32, so that a block stays in L2.
+DEFAULT_VALUES_PER_BLOCK = 2**20
 
 
-class QFunctionalPolicy(BasePolicy):
+class QFunctionalPolicy(AgentsPolicy):
     """Q-functional policy: coefficient networks, an action basis and greedy action selection.
 
     ``Q_i(s, a) = c_i(s) . phi(a)``. Acting and targets take the max over one shared
@@ -44,6 +44,9 @@ class QFunctionalPolicy(BasePolicy):
     :param scale_by_norm: divide basis term ``k`` by ``||k||^2``
     :param n_action_samples: sampled actions per greedy evaluation (acting and targets)
     :param action_bank_size: draw a bank of this many actions once and index it at random
+    :param values_per_block: how many Q-values (states x agents x critics x candidates) are
+        scored at once when taking the max over candidates: blocks that stay in cache make
+        10 000 candidates cheap; ``None`` scores all candidates in one product
     :param n_critics: number of coefficient networks per agent; with 2, the min over
         them is used for acting and targets (TD3-style twin estimates)
     :param n_agents: agents whose observations arrive together (1 for QF and CQF)
@@ -66,6 +69,7 @@ class QFunctionalPolicy(BasePolicy):
         scale_by_norm: bool = False,
         n_action_samples: int = 1000,
         action_bank_size: int | None = None,
+        values_per_block: int | None = DEFAULT_VALUES_PER_BLOCK,
         n_critics: int = 1,
         n_agents: int = 1,
         share_parameters: bool = True,
@@ -76,36 +80,33 @@ class QFunctionalPolicy(BasePolicy):
         super().__init__(
             observation_space,
             action_space,
-            optimizer_class=optimizer_class,
-            optimizer_kwargs=optimizer_kwargs,
-            squash_output=True,
+            DEFAULT_NET_ARCH if net_arch is None else net_arch,
+            activation_fn,
+            n_agents,
+            share_parameters,
+            agent_id,
+            optimizer_class,
+            optimizer_kwargs,
         )
         if not isinstance(n_critics, int) or n_critics < 1:
             raise ValueError(f"n_critics must be an integer >= 1, got {n_critics!r}")
-        if not isinstance(n_agents, int) or n_agents < 1:
-            raise ValueError(f"n_agents must be an integer >= 1, got {n_agents!r}")
-        self.net_arch = list(DEFAULT_NET_ARCH if net_arch is None else net_arch)
-        self.activation_fn = activation_fn
+        if values_per_block is not None and (not isinstance(values_per_block, int) or values_per_block < 1):
+            raise ValueError(f"values_per_block must be None or an integer >= 1, got {values_per_block!r}")
         self.n_critics = n_critics
-        self.n_agents = n_agents
-        self.share_parameters = share_parameters
-        self.agent_id = agent_id
-        self.obs_dim = int(np.prod(observation_space.shape))
-        self.action_dim = int(np.prod(action_space.shape))
+        self.values_per_block = values_per_block
         self.basis = ActionBasis(self.action_dim, rank, basis, scale_by_norm)
         self.sampler = ActionSampler(self.basis, n_action_samples, action_bank_size)
         self._build(lr_schedule)
 
     def _make_coefficient_net(self) -> BatchedMlp:
-        in_dim = self.obs_dim + (self.n_agents if self.agent_id else 0)
         members = self.n_critics * (1 if self.share_parameters else self.n_agents)
-        return BatchedMlp(in_dim, self.basis.n_terms, self.net_arch, self.activation_fn, members)
+        return BatchedMlp(
+            self.agent_input_dim, self.basis.n_terms, self.net_arch, self.activation_fn, members
+        )
 
     def _build(self, lr_schedule: Schedule) -> None:
         self.q_net = self._make_coefficient_net()
-        self.q_net_target = self._make_coefficient_net()
-        self.q_net_target.load_state_dict(self.q_net.state_dict())
-        self.q_net_target.requires_grad_(False)
+        self.q_net_target = self.frozen_copy(self._make_coefficient_net(), self.q_net)
         self.optimizer = self.optimizer_class(
             self.trained_parameters(), lr=lr_schedule(1), **self.optimizer_kwargs
         )
@@ -117,29 +118,20 @@ class QFunctionalPolicy(BasePolicy):
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
         data.update(
-            net_arch=self.net_arch,
-            activation_fn=self.activation_fn,
             basis=self.basis.basis,
             rank=self.basis.rank,
             scale_by_norm=self.basis.scale_by_norm,
             n_action_samples=self.sampler.n_action_samples,
             action_bank_size=self.sampler.bank_size,
+            values_per_block=self.values_per_block,
             n_critics=self.n_critics,
-            n_agents=self.n_agents,
-            share_parameters=self.share_parameters,
-            agent_id=self.agent_id,
-            lr_schedule=self._dummy_schedule,
-            optimizer_class=self.optimizer_class,
-            optimizer_kwargs=self.optimizer_kwargs,
         )
         return data
 
     def coefficients(self, obs: th.Tensor, target: bool = False) -> th.Tensor:
         """Basis coefficients ``[B, n_critics, n_agents, n_terms]`` of observations ``[B, n_agents, obs_dim]``."""
         batch = obs.shape[0]
-        x = obs.reshape(batch, self.n_agents, self.obs_dim).float()
-        if self.agent_id:
-            x = th.cat([x, one_hot_ids(batch, self.n_agents, x)], dim=-1)
+        x = self.agent_inputs(obs)
         net = self.q_net_target if target else self.q_net
         if self.share_parameters:  # agents are batch rows; members are the critics
             return net(x.unsqueeze(-2)).transpose(1, 2)
@@ -163,7 +155,7 @@ class QFunctionalPolicy(BasePolicy):
         :return: scaled actions ``[B, n_agents, d]`` and values ``[B, n_agents]``
         """
         actions, features = self.sampler.evaluation_set() if deterministic else self.sampler.sample()
-        values, best = self._critic_min(self.coefficients(obs, target) @ features.T).max(dim=-1)
+        values, best = self._best_candidates(self.coefficients(obs, target), features)
         return actions[best], values
 
     def next_values(self, obs: th.Tensor, double_q: bool = False) -> th.Tensor:
@@ -173,23 +165,55 @@ class QFunctionalPolicy(BasePolicy):
         the action and the target network values it (double Q-learning, van Hasselt et al.,
         2016), which removes most of the max's upward bias over a thousand noisy samples.
         """
-        if not double_q:
-            return self.greedy(obs, target=True)[1]
         _, features = self.sampler.sample()
-        best = self._critic_min(self.coefficients(obs) @ features.T).argmax(dim=-1, keepdim=True)
-        return self._critic_min(self.coefficients(obs, target=True) @ features.T).gather(-1, best).squeeze(-1)
+        if not double_q:
+            return self._best_candidates(self.coefficients(obs, target=True), features, with_index=False)[0]
+        _, best = self._best_candidates(self.coefficients(obs), features)
+        target_coefficients = self.coefficients(obs, target=True)  # [B, C, N, T]
+        return self._critic_min((target_coefficients * features[best].unsqueeze(1)).sum(dim=-1))
+
+    def _best_candidates(
+        self, coefficients: th.Tensor, features: th.Tensor, with_index: bool = True
+    ) -> tuple[th.Tensor, th.Tensor]:
+        """``max_k min_c coefficients[:, c] . features[k]`` and its ``k``, both ``[B, n_agents]``.
+
+        The ``[B, n_critics, n_agents, K]`` values are scored and reduced in blocks of about
+        ``values_per_block``, never whole; a later block wins only when strictly better, so
+        ties go to the first candidate as in one ``max``. Without the index (the target of
+        plain Q-learning needs the value only) the cheaper ``amax`` serves and ``k`` is empty.
+
+        :param coefficients: ``[B, n_critics, n_agents, n_terms]``
+        :param features: basis values of the candidates, ``[K, n_terms]``
+        """
+        n_candidates = len(features)
+        lead = coefficients.shape[:-1]
+        flat = coefficients.reshape(
+            -1, coefficients.shape[-1]
+        )  # one matrix product, not a batch of small ones
+        block = n_candidates if self.values_per_block is None else max(1, self.values_per_block // len(flat))
+        values, best = th.empty(0), th.empty(0, dtype=th.long)
+        for start in range(0, n_candidates, block):
+            chunk = features[start : start + block]
+            scores = self._critic_min((flat @ chunk.T).view(*lead, len(chunk)))  # [B, N, block]
+            if not with_index:
+                block_values = scores.amax(dim=-1)
+                values = block_values if start == 0 else th.maximum(values, block_values)
+                continue
+            block_values, block_best = scores.max(dim=-1)
+            if start == 0:
+                values, best = block_values, block_best
+            else:
+                better = block_values > values
+                values = th.where(better, block_values, values)
+                best = th.where(better, block_best + start, best)
+        return values, best
 
     def _critic_min(self, q: th.Tensor) -> th.Tensor:
         """``[B, n_critics, ...] -> [B, ...]``: the min over twin critics (the only critic when one)."""
         return q[:, 0] if self.n_critics == 1 else q.min(dim=1).values
 
-    def forward(self, obs: th.Tensor, deterministic: bool = True) -> th.Tensor:
-        return self._predict(obs, deterministic=deterministic)
-
-    def _predict(self, observation: PyTorchObs, deterministic: bool = True) -> th.Tensor:
-        obs = agent_rows(observation, self.n_agents, self.obs_dim)  # type: ignore[arg-type]
-        actions, _ = self.greedy(obs, deterministic=deterministic)
-        return actions.reshape(-1, self.action_dim)
+    def act(self, obs: th.Tensor, deterministic: bool) -> th.Tensor:
+        return self.greedy(obs, deterministic=deterministic)[0]
 
     def set_training_mode(self, mode: bool) -> None:
         self.q_net.train(mode)
