@@ -364,25 +364,97 @@ def test_icpp_pays_viewing_predator() -> None:
     assert infos[0]["capture_3"]
 
 
+def spy_respawns(env: PredatorPreyEnv) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    """Record each prey respawn as ``(position before, position after, velocity before, velocity after)``."""
+    calls: list = []
+    respawn = env.scenario.respawn_prey
+
+    def recording(world: World) -> None:
+        prey = env.scenario.prey(world)
+        before = (prey.state.p_pos.copy(), prey.state.p_vel.copy())
+        respawn(world)
+        calls.append((before[0], prey.state.p_pos.copy(), before[1], prey.state.p_vel.copy()))
+
+    env.scenario.respawn_prey = recording
+    return calls
+
+
 @pytest.mark.parametrize("env_id", ["PredatorPrey-SPP-v0", "PredatorPrey-ICPP-v0"])
-def test_capture_respawns_prey_and_counts(env_id: str) -> None:
-    env = make_env(env_id, max_cycles=2)
+def test_capture_respawns_prey_at_next_step(env_id: str) -> None:
+    """A hand-placed capture, with the reference's respawn timing.
+
+    The capture step pays the bonus and leaves the prey where it was caught:
+    that step's observation shows the prey at the capture position with its
+    velocity. The respawn happens at the start of the next step, inside the
+    prey's move: the prey jumps into ``[-0.8, 0.8]^2`` keeping its velocity,
+    the physics step runs from there, and that step's reward is computed at
+    the new place (the capture is not paid twice).
+    """
+    env = make_env(env_id, max_cycles=3)
     env.reset(seed=0)
-    freeze_physics(env)
+    calls = spy_respawns(env)
     place_pp_state(env, [(0.1, 0.0), (-0.1, 0.0), (0.0, 0.1)], (0.0, 0.0))
+    prey = env.scenario.prey(env.world)
+    prey.state.p_vel = np.array([0.3, -0.2])
+
+    freeze_physics(env)  # score the capture exactly as placed
     obs, rewards, _, _, infos = env.step(zero_actions(env))
     assert all(r > 9 for r in rewards.values())
     assert infos["predator_0"]["capture"] and infos["predator_0"]["capture_3"]
-    prey = env.scenario.prey(env.world)
-    assert not np.allclose(prey.state.p_pos, [0.0, 0.0])
-    assert np.all(np.abs(prey.state.p_pos) <= 0.8)
-    np.testing.assert_array_equal(prey.state.p_vel, [0.0, 0.0])
-    # the observation already shows the respawned prey
-    np.testing.assert_allclose(obs["predator_0"][12:14], prey.state.p_pos - np.array([0.1, 0.0]), rtol=1e-6)
+    assert calls == [] and env.scenario.respawn_pending
+    np.testing.assert_array_equal(prey.state.p_pos, [0.0, 0.0])
+    # the observation still shows the prey where it was caught, moving as before
+    np.testing.assert_allclose(obs["predator_0"][12:14], [-0.1, 0.0], atol=1e-7)
+    np.testing.assert_allclose(obs["predator_0"][14:16], [0.3, -0.2], atol=1e-7)
+
+    del env.world.step  # the real physics again
+    obs, rewards, _, _, infos = env.step(zero_actions(env))
+    assert len(calls) == 1 and not env.scenario.respawn_pending
+    before, spawned, vel_before, vel_after = calls[0]
+    np.testing.assert_array_equal(before, [0.0, 0.0])
+    assert np.all(np.abs(spawned) <= 0.8)
+    assert np.linalg.norm(spawned) > 0.2  # jumped away from the capture place
+    np.testing.assert_array_equal(vel_before, [0.3, -0.2])
+    np.testing.assert_array_equal(vel_after, [0.3, -0.2])  # velocity kept
+    # the physics step moved the prey from its new place (max speed 1.3, dt 0.1)
+    assert np.linalg.norm(prey.state.p_pos - spawned) <= 1.3 * env.world.dt + 1e-12
+    predator_0 = env.world.policy_agents[0].state.p_pos
+    np.testing.assert_allclose(obs["predator_0"][12:14], prey.state.p_pos - predator_0, atol=1e-6)
+    # this step's reward is scored at the new place: no second bonus
+    expected, _ = env.scenario.rewards(env.world)
+    np.testing.assert_allclose(list(rewards.values()), expected)
+    assert not infos["predator_0"]["capture"]
+    assert all(r < 0 for r in rewards.values())
+
     _, _, _, truncations, infos = env.step(zero_actions(env))
     assert all(truncations.values())
     for info in infos.values():
         assert info["episode_metrics"] == {"captures": 1.0, "captures_3": 1.0}
+
+
+def test_pending_respawn_does_not_leak_into_next_episode() -> None:
+    """A capture at an episode's last step leaves a respawn pending; ``reset`` drops it."""
+    env = make_env("PredatorPrey-ICPP-v0", max_cycles=1)
+    env.reset(seed=0)
+    calls = spy_respawns(env)
+    place_pp_state(env, [(0.1, 0.0), (-0.1, 0.0), (0.0, 0.1)], (0.0, 0.0))
+    freeze_physics(env)
+    _, _, _, truncations, infos = env.step(zero_actions(env))
+    assert all(truncations.values()) and infos["predator_0"]["capture"]
+    assert env.scenario.respawn_pending
+    del env.world.step
+
+    obs, _ = env.reset(seed=1)
+    assert not env.scenario.respawn_pending
+    fresh = make_env("PredatorPrey-ICPP-v0", max_cycles=1)
+    fresh_obs, _ = fresh.reset(seed=1)
+    np.testing.assert_array_equal(obs["predator_0"], fresh_obs["predator_0"])
+    obs, rewards, *_ = env.step(zero_actions(env))
+    fresh_obs, fresh_rewards, *_ = fresh.step(zero_actions(fresh))
+    assert calls == []
+    for agent in env.possible_agents:
+        np.testing.assert_array_equal(obs[agent], fresh_obs[agent])
+    assert rewards == fresh_rewards
 
 
 def test_predator_observation_layout() -> None:

@@ -57,9 +57,16 @@ class PredatorPreyScenario(MPEScenario):
       predator that collides with it or has it within ``view_radius``.
 
     A *capture* is a step at which the bonus is paid (S-PP: 2 or more
-    colliding predators; IC-PP: 1 or more); after a capture the prey respawns
-    uniformly in ``[-0.8, 0.8]^2`` with zero velocity, immediately, so the
-    next observation shows it at its new place. A *3-predator capture* is a
+    colliding predators; IC-PP: 1 or more). After a capture the prey
+    respawns with the reference's timing: the step that pays the bonus leaves
+    it where it was caught (that step's observations show it there, velocity
+    unchanged) and marks a respawn as pending (:attr:`respawn_pending`); at
+    the start of the next step, inside the prey's own move (its
+    ``action_callback``, :meth:`prey_move`), it is placed uniformly in
+    ``[-0.8, 0.8]^2`` keeping its velocity, plans its flight from there, and
+    the physics step proceeds. The next step's reward is therefore computed
+    at the new place, so one capture is never paid twice. ``reset_world``
+    clears a pending respawn. A *3-predator capture* is a
     capture in which all 3 predators are paid: in S-PP all 3 collide, in IC-PP
     all 3 collide or see the prey (the reference logs the paid predators of
     each capture).
@@ -115,6 +122,8 @@ class PredatorPreyScenario(MPEScenario):
         self.distance_penalty = float(distance_penalty)
         self.arena_bound = float(arena_bound)
         self.np_random: np.random.Generator = np.random.default_rng()
+        #: Whether the prey is to respawn at the start of the next step.
+        self.respawn_pending = False
 
     # -- world ---------------------------------------------------------------
 
@@ -141,7 +150,7 @@ class PredatorPreyScenario(MPEScenario):
             size=0.05,
             max_speed=1.3,
             color=np.array([0.35, 0.85, 0.35]),
-            action_callback=self.prey_policy,
+            action_callback=self.prey_move,
         )
         world.agents = [*predators, prey]
         world.landmarks = [
@@ -159,6 +168,7 @@ class PredatorPreyScenario(MPEScenario):
 
     def reset_world(self, world: World, np_random: np.random.Generator) -> None:
         self.np_random = np_random
+        self.respawn_pending = False
         for agent in world.agents:
             if agent.action_callback is None:
                 limit = self.arena_bound - agent.size
@@ -180,12 +190,23 @@ class PredatorPreyScenario(MPEScenario):
         return world.scripted_agents[0]
 
     def respawn_prey(self, world: World) -> None:
-        """Put the prey uniformly in ``[-0.8, 0.8]^2`` at rest."""
+        """Put the prey uniformly in ``[-0.8, 0.8]^2``; its velocity is kept."""
         prey = self.prey(world)
         prey.state.p_pos = self.np_random.uniform(-self.prey_spawn, self.prey_spawn, world.dim_p)
-        prey.state.p_vel = np.zeros(world.dim_p)
 
     # -- prey policy ---------------------------------------------------------
+
+    def prey_move(self, prey: Agent, world: World) -> Action:
+        """The prey's ``action_callback``: a pending respawn first, then :meth:`prey_policy`.
+
+        :class:`~sb3_mqf.envs.mpe.ClassicWorld` calls it at the start of its
+        step, before it reads the positions it integrates, so a respawned prey
+        moves (and collides) from its new place in this very step.
+        """
+        if self.respawn_pending:
+            self.respawn_pending = False
+            self.respawn_prey(world)
+        return self.prey_policy(prey, world)
 
     def prey_policy(self, prey: Agent, world: World) -> Action:
         """Flee to the reachable sampled point farthest (summed) from the predators."""
@@ -311,8 +332,10 @@ class PredatorPreyEnv(MPEParallelEnv):
             self._captures_3 += int(infos[0]["capture_3"])
 
     def _after_rewards(self, infos: list[dict[str, Any]]) -> None:
+        # The prey stays where it was caught for this step's observations and
+        # respawns at the start of the next step (PredatorPreyScenario.prey_move).
         if infos[0]["capture"]:
-            self.scenario.respawn_prey(self.world)
+            self.scenario.respawn_pending = True
 
     def _episode_metrics(self) -> dict[str, float]:
         return {"captures": float(self._captures), "captures_3": float(self._captures_3)}
