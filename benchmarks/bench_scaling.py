@@ -15,6 +15,7 @@ import argparse
 import json
 import math
 import time
+import warnings
 from pathlib import Path
 
 import matplotlib
@@ -28,6 +29,9 @@ from pettingzoo import ParallelEnv
 
 from sb3_mqf import CQF, MQF
 from sb3_mqf.envs import make_vec_env
+
+#: The warm-up fills the replay buffer with random actions on purpose.
+warnings.filterwarnings("ignore", message="learning_starts=")
 
 OBS_DIM = 4
 

@@ -28,6 +28,7 @@ import json
 import platform
 import statistics
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +38,9 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 
 from sb3_mqf import CDDPG, IDDPG, IQF, MADDPG, MQF
 from sb3_mqf.envs import make_vec_env
+
+#: The warm-up fills the replay buffer with random actions on purpose.
+warnings.filterwarnings("ignore", message="learning_starts=")
 
 ENV_ID = "LandmarkCapture-2A2L-v0"
 ALGOS = ("MQF-VDN", "IQF", "IDDPG", "CDDPG", "MADDPG")

@@ -163,3 +163,43 @@ def test_double_q_values_are_the_target_at_the_online_argmax():
     expected = target.gather(-1, online.argmax(-1, keepdim=True)).squeeze(-1)
     assert th.allclose(double, expected, atol=1e-5)
     assert th.all(double <= target.max(-1).values + 1e-6) and not th.allclose(double, target.max(-1).values)
+
+
+@pytest.mark.parametrize("cls", ["QF", "MADDPG"])
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        (dict(gamma=5), r"gamma=5 is out of range: expected a number in \[0, 1\]"),
+        (dict(tau=2.0), r"tau=2.0 is out of range: expected a number in \(0, 1\]"),
+        (dict(buffer_size=0), r"buffer_size=0 is out of range: expected an integer >= 1"),
+        (dict(batch_size=-1), r"batch_size=-1 is out of range"),
+        (dict(learning_starts=-5), r"learning_starts=-5 is out of range"),
+        (dict(gradient_steps=0), r"gradient_steps=0 is out of range"),
+        (dict(buffer_size=100, batch_size=512), r"batch_size=512 is larger than the replay buffer holds"),
+    ],
+)
+def test_off_policy_settings_out_of_range_are_refused(cls, kwargs, match):
+    from bandits import TeamQuadraticGame
+
+    from sb3_mqf import MADDPG
+    from sb3_mqf.envs import make_vec_env
+
+    if cls == "QF":
+        build = lambda: QF("MlpQFunctional", QuadraticBandit(), **kwargs)  # noqa: E731
+    else:
+        build = lambda: MADDPG("MlpPolicy", make_vec_env(TeamQuadraticGame), **kwargs)  # noqa: E731
+    with pytest.raises(ValueError, match=match):
+        build()
+
+
+def test_exploration_schedule_and_budget_are_checked():
+    with pytest.raises(ValueError, match=r"exploration_final_eps=0.5 is above exploration_initial_eps=0.1"):
+        QF("MlpQFunctional", QuadraticBandit(), exploration_initial_eps=0.1, exploration_final_eps=0.5)
+    with pytest.raises(ValueError, match=r"exploration_fraction=1.5 is out of range"):
+        QF("MlpQFunctional", QuadraticBandit(), exploration_fraction=1.5)
+    model = QF("MlpQFunctional", QuadraticBandit(), learning_starts=100, batch_size=8)
+    with pytest.warns(UserWarning, match=r"learning_starts=100 is not below the budget of 100 timesteps"):
+        model.learn(100)
+    assert model._n_updates == 0
+    model.learn(1, reset_num_timesteps=False)  # one step past the warm-up: one gradient step
+    assert model._n_updates == 1

@@ -12,6 +12,7 @@ import supersuit as ss
 from gymnasium import spaces
 from mpe2 import simple_spread_v3
 from pettingzoo.utils.env import ParallelEnv
+from pettingzoo.utils.wrappers import BaseParallelWrapper
 from stable_baselines3 import DDPG
 from stable_baselines3.common.monitor import get_monitor_files
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
@@ -383,3 +384,43 @@ def test_monitor_files_with_scenario_metrics(tmp_path):
             f.readline()
             rows += list(csv.DictReader(f))
     assert len(rows) == 2 and set(rows[0]) == {"r", "l", "t"}
+
+
+class _PoisonAt(BaseParallelWrapper):
+    """Returns a NaN observation (or an infinite reward) for the second agent at its third step."""
+
+    def __init__(self, env, field):
+        super().__init__(env)
+        self.field, self.steps = field, 0
+
+    def reset(self, seed=None, options=None):
+        self.steps = 0
+        return self.env.reset(seed=seed, options=options)
+
+    def step(self, actions):
+        obs, rewards, terms, truncs, infos = self.env.step(actions)
+        self.steps += 1
+        if self.steps == 3:
+            agent = self.possible_agents[1]
+            if self.field == "observation":
+                obs = {**obs, agent: np.full_like(obs[agent], np.nan)}
+            else:
+                rewards = {**rewards, agent: float("inf")}
+        return obs, rewards, terms, truncs, infos
+
+
+@pytest.mark.parametrize("layout", ["agents", "central"])
+@pytest.mark.parametrize("field", ["observation", "reward"])
+def test_non_finite_observations_and_rewards_stop_with_one_line(layout, field):
+    from sb3_mqf.envs import make_env
+
+    env = make_vec_env(lambda: _PoisonAt(make_env("LandmarkCapture-2A2L-v0"), field), layout=layout, seed=0)
+    env.reset()
+    actions = np.zeros((env.num_envs, *env.action_space.shape), dtype=np.float32)
+    for _ in range(2):
+        env.step(actions)
+    with pytest.raises(
+        ValueError, match=rf"non-finite {field} for agent 'agent_1' at step 3 of the episode"
+    ) as err:
+        env.step(actions)
+    assert "\n" not in str(err.value)

@@ -3,6 +3,7 @@ and a separate critic learning rate for SB3 actor-critics."""
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -150,3 +151,76 @@ class CriticLearningRate:
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "critic_lr_schedule"]  # type: ignore[misc]
+
+
+# -- settings that would train on nonsense -------------------------------------------
+
+
+def check_off_policy_args(
+    buffer_size: int, learning_starts: int, batch_size: int, tau: float, gamma: float, gradient_steps: int
+) -> None:
+    """Refuse SB3 off-policy settings outside their range, naming the value and the range.
+
+    SB3 accepts ``gamma=5`` or ``buffer_size=0`` and trains on them until the weights diverge
+    or the buffer fails; these checks fail at construction instead.
+    """
+    checks = (
+        ("gamma", gamma, isinstance(gamma, (int, float)) and 0.0 <= gamma <= 1.0, "a number in [0, 1]"),
+        ("tau", tau, isinstance(tau, (int, float)) and 0.0 < tau <= 1.0, "a number in (0, 1]"),
+        ("buffer_size", buffer_size, _is_int(buffer_size) and buffer_size >= 1, "an integer >= 1"),
+        ("batch_size", batch_size, _is_int(batch_size) and batch_size >= 1, "an integer >= 1"),
+        (
+            "learning_starts",
+            learning_starts,
+            _is_int(learning_starts) and learning_starts >= 0,
+            "an integer >= 0",
+        ),
+        (
+            "gradient_steps",
+            gradient_steps,
+            _is_int(gradient_steps) and (gradient_steps >= 1 or gradient_steps == -1),
+            "an integer >= 1, or -1 (as many as environment steps collected)",
+        ),
+    )
+    for name, value, valid, expected in checks:
+        if not valid:
+            raise ValueError(f"{name}={value!r} is out of range: expected {expected}")
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+
+
+class BudgetChecks:
+    """Mixin for an SB3 off-policy algorithm: refuse a minibatch larger than the replay buffer
+    holds, and warn of a budget that ends before ``learning_starts`` (no gradient step)."""
+
+    def _setup_model(self) -> None:
+        super()._setup_model()  # type: ignore[misc]
+        buffer = self.replay_buffer  # type: ignore[attr-defined]
+        rows_per_sample = getattr(buffer, "n_agents", 1)  # a joint sample holds a copy's agents
+        capacity = buffer.buffer_size * buffer.n_envs // rows_per_sample
+        if self.batch_size > capacity:  # type: ignore[attr-defined]
+            raise ValueError(
+                f"batch_size={self.batch_size} is larger than the replay buffer holds ({capacity} "  # type: ignore[attr-defined]
+                "samples): raise buffer_size or lower batch_size"
+            )
+
+    def _setup_learn(
+        self,
+        total_timesteps: int,
+        callback: Any = None,
+        reset_num_timesteps: bool = True,
+        *args: Any,
+        **kwargs: Any,
+    ) -> Any:
+        budget = total_timesteps + (0 if reset_num_timesteps else self.num_timesteps)  # type: ignore[attr-defined]
+        if self.learning_starts >= budget:  # type: ignore[attr-defined]
+            # A warning, not an error: filling a buffer with random actions before timing or
+            # loading is a use. The command line refuses such a budget outright.
+            warnings.warn(
+                f"learning_starts={self.learning_starts} is not below the budget of {budget} timesteps, "  # type: ignore[attr-defined]
+                "so no gradient step will be taken: lower learning_starts or train longer",
+                stacklevel=3,
+            )
+        return super()._setup_learn(total_timesteps, callback, reset_num_timesteps, *args, **kwargs)  # type: ignore[misc]

@@ -35,9 +35,11 @@ from torch.nn import functional as F
 from sb3_mqf.common.buffers import JointReplayBuffer, JointReplayBufferSamples
 from sb3_mqf.common.torch_layers import clip_grad_norm_per_member
 from sb3_mqf.common.utils import (
+    BudgetChecks,
     CriticLearningRate,
     check_action_space,
     check_noise,
+    check_off_policy_args,
     make_action_noise,
     require_agents_layout,
 )
@@ -50,7 +52,7 @@ SelfMADDPG = TypeVar("SelfMADDPG", bound="MADDPG")
 REWARDS = ("individual", "team")
 
 
-class MADDPG(CriticLearningRate, OffPolicyAlgorithm):
+class MADDPG(BudgetChecks, CriticLearningRate, OffPolicyAlgorithm):
     """Multi-agent DDPG with centralised critics on the agents layout.
 
     :param policy: ``"MlpPolicy"`` or a :class:`~sb3_mqf.maddpg.policies.MADDPGPolicy` subclass
@@ -124,6 +126,7 @@ class MADDPG(CriticLearningRate, OffPolicyAlgorithm):
         algo = type(self).__name__
         if reward not in REWARDS:
             raise ValueError(f"unknown reward {reward!r}; valid rewards: {list(REWARDS)}")
+        check_off_policy_args(buffer_size, learning_starts, batch_size, tau, gamma, gradient_steps)
         env = resolve_env(env, self.layout, algo, seed)
         n_agents = None
         if env is not None:

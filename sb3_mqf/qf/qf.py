@@ -28,7 +28,7 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedul
 from stable_baselines3.common.utils import LinearSchedule, polyak_update
 from torch.nn import functional as F
 
-from sb3_mqf.common.utils import check_action_space
+from sb3_mqf.common.utils import BudgetChecks, check_action_space, check_off_policy_args
 from sb3_mqf.qf.policies import MlpQFunctional, QFunctionalPolicy
 
 SelfQF = TypeVar("SelfQF", bound="QF")
@@ -48,7 +48,7 @@ class AgentBatch(NamedTuple):
     discounts: th.Tensor | float  # [B, 1] for n-step buffers, else gamma
 
 
-class QF(OffPolicyAlgorithm):
+class QF(BudgetChecks, OffPolicyAlgorithm):
     """Q-functionals for continuous actions.
 
     :param policy: ``"MlpQFunctional"`` (alias ``"MlpPolicy"``) or a :class:`~sb3_mqf.qf.policies.QFunctionalPolicy` subclass
@@ -125,12 +125,19 @@ class QF(OffPolicyAlgorithm):
     ) -> None:
         if loss not in LOSSES:
             raise ValueError(f"Unknown loss {loss!r}: valid losses are {', '.join(LOSSES)}")
-        for name, eps in (
+        check_off_policy_args(buffer_size, learning_starts, batch_size, tau, gamma, gradient_steps)
+        for name, value in (
             ("exploration_initial_eps", exploration_initial_eps),
             ("exploration_final_eps", exploration_final_eps),
+            ("exploration_fraction", exploration_fraction),
         ):
-            if not 0.0 <= eps <= 1.0:
-                raise ValueError(f"{name} must be a probability in [0, 1], got {eps!r}")
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"{name}={value!r} is out of range: expected a number in [0, 1]")
+        if exploration_final_eps > exploration_initial_eps:
+            raise ValueError(
+                f"exploration_final_eps={exploration_final_eps!r} is above exploration_initial_eps="
+                f"{exploration_initial_eps!r}: epsilon decays, so the final value must not exceed the first"
+            )
         if isinstance(env, str):  # as SB3 would, here so that the space is checked before SB3 asserts on it
             env = maybe_make_env(env, verbose)
         if env is not None:

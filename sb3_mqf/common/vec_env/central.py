@@ -26,6 +26,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepR
 from sb3_mqf.common.vec_env.parallel_env import (
     add_episode_metrics,
     check_agents_present,
+    check_finite,
     check_parallel_env,
     find_episode_metrics,
     team_reward_weight_of,
@@ -63,6 +64,7 @@ class CentralEnv(gym.Env):
         self.action_space = _tile_box(self.agent_action_space, self.n_agents)
         self.metadata = getattr(env, "metadata", {})
         self.render_mode = getattr(env, "render_mode", None)
+        self._steps = 0
 
     def _joint_obs(self, obs: Mapping[str, np.ndarray], when: str) -> np.ndarray:
         check_agents_present(self.par_env, self.agent_names, list(obs), when)
@@ -74,6 +76,8 @@ class CentralEnv(gym.Env):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         obs, infos = self.par_env.reset(seed=seed, options=options)
+        check_finite(self.par_env, obs, None, "after reset")
+        self._steps = 0
         return self._joint_obs(obs, "after reset"), {"agent_infos": infos}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -83,6 +87,8 @@ class CentralEnv(gym.Env):
         obs, rewards, terms, truncs, infos = self.par_env.step(
             {a: per_agent[i] for i, a in enumerate(self.agent_names)}
         )
+        self._steps += 1
+        check_finite(self.par_env, obs, rewards, f"at step {self._steps} of the episode")
         reward = self.team_reward_weight * float(sum(rewards.get(a, 0.0) for a in self.agent_names))
         terminated = any(bool(terms.get(a, False)) for a in self.agent_names)
         truncated = not terminated and any(bool(truncs.get(a, False)) for a in self.agent_names)

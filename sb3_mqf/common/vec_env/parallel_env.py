@@ -22,6 +22,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+import numpy as np
 from gymnasium import spaces
 from pettingzoo.utils.env import ParallelEnv
 from pettingzoo.utils.wrappers import BaseParallelWrapper
@@ -135,6 +136,27 @@ def add_episode_metrics(info: dict[str, Any], metrics: Mapping[str, float]) -> N
         info["is_success"] = bool(metrics["success"])
 
 
+def check_finite(
+    env: ParallelEnv, observations: Mapping[str, Any], rewards: Mapping[str, Any] | None, when: str
+) -> None:
+    """Refuse NaN or infinite observations and rewards: trained on, they turn every weight into NaN.
+
+    :param env: the environment, for the message
+    :param observations: each agent's observation
+    :param rewards: each agent's reward (``None`` after a reset)
+    :param when: where in the episode, for the message (``"after reset"``, ``"at step 12"``)
+    :raises ValueError: one line naming the env, the agent, the field and the step
+    """
+    for field, values in (("observation", observations), ("reward", rewards or {})):
+        for agent, value in values.items():
+            if not np.all(np.isfinite(value)):
+                raise ValueError(
+                    f"{type(env).__name__} returned a non-finite {field} for agent {agent!r} {when} "
+                    f"({np.asarray(value).ravel()[:6].tolist()}): fix the env or wrap it, e.g. with "
+                    "supersuit.clip_reward_v0 / an observation wrapper"
+                )
+
+
 class TruncationFlagWrapper(BaseParallelWrapper):
     """Write ``TimeLimit.truncated`` into each agent's info before SuperSuit merges the flags.
 
@@ -145,7 +167,8 @@ class TruncationFlagWrapper(BaseParallelWrapper):
     every step, as SB3's ``DummyVecEnv`` does for gymnasium envs; the flag
     survives SuperSuit's info plumbing, in-process or in worker processes. It
     also refuses agents that leave an episode early (SuperSuit's own assertion
-    does not say what to do).
+    does not say what to do), and NaN or infinite observations and rewards
+    (:func:`check_finite`).
 
     :param env: the ParallelEnv of one copy
     """
@@ -153,17 +176,22 @@ class TruncationFlagWrapper(BaseParallelWrapper):
     def __init__(self, env: ParallelEnv):
         super().__init__(env)
         self._names = list(env.possible_agents)
+        self._steps = 0
 
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
         obs, infos = self.env.reset(seed=seed, options=options)
         check_agents_present(self.env, self._names, list(obs), "after reset")
+        check_finite(self.env, obs, None, "after reset")
+        self._steps = 0
         return obs, {a: dict(infos.get(a, {})) for a in self._names}
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
         obs, rewards, terms, truncs, infos = self.env.step(actions)
+        self._steps += 1
         check_agents_present(self.env, self._names, list(obs), "in a step")
+        check_finite(self.env, obs, rewards, f"at step {self._steps} of the episode")
         new_infos = {}
         for agent in self._names:
             info = dict(infos.get(agent, {}))
