@@ -195,8 +195,8 @@ def test_off_policy_settings_out_of_range_are_refused(cls, kwargs, match):
 def test_exploration_schedule_and_budget_are_checked():
     with pytest.raises(ValueError, match=r"exploration_final_eps=0.5 is above exploration_initial_eps=0.1"):
         QF("MlpQFunctional", QuadraticBandit(), exploration_initial_eps=0.1, exploration_final_eps=0.5)
-    with pytest.raises(ValueError, match=r"exploration_fraction=1.5 is out of range"):
-        QF("MlpQFunctional", QuadraticBandit(), exploration_fraction=1.5)
+    with pytest.raises(ValueError, match=r"exploration_fraction=-0.1 is out of range"):
+        QF("MlpQFunctional", QuadraticBandit(), exploration_fraction=-0.1)
     model = QF("MlpQFunctional", QuadraticBandit(), learning_starts=100, batch_size=8)
     with pytest.warns(UserWarning, match=r"learning_starts=100 is not below the budget of 100 timesteps"):
         model.learn(100)

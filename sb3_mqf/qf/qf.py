@@ -129,10 +129,13 @@ class QF(BudgetChecks, OffPolicyAlgorithm):
         for name, value in (
             ("exploration_initial_eps", exploration_initial_eps),
             ("exploration_final_eps", exploration_final_eps),
-            ("exploration_fraction", exploration_fraction),
         ):
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"{name}={value!r} is out of range: expected a number in [0, 1]")
+        if not exploration_fraction >= 0.0:  # above 1: a run cut short of the budget the decay was set for
+            raise ValueError(
+                f"exploration_fraction={exploration_fraction!r} is out of range: expected a number >= 0"
+            )
         if exploration_final_eps > exploration_initial_eps:
             raise ValueError(
                 f"exploration_final_eps={exploration_final_eps!r} is above exploration_initial_eps="
