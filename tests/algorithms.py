@@ -71,7 +71,8 @@ CASES = [
         dict(mixer="qmix", agent_id=True, policy_kwargs=dict(n_critics=2, basis="fourier")),
     ),
     Case("mqf_spread", MQF, spread, "agents", dict(share_parameters=False), episode_length=25),
-    Case("iddpg", IDDPG, LANDMARKS, "agents"),
+    Case("iddpg", IDDPG, LANDMARKS, "agents"),  # one actor and critic per agent
+    Case("iddpg_shared", IDDPG, LANDMARKS, "agents", dict(share_parameters=True)),
     Case("cddpg", CDDPG, LANDMARKS, "central"),
     Case("maddpg", MADDPG, LANDMARKS, "agents"),
     Case(

@@ -64,6 +64,34 @@ def test_greedy_is_the_best_of_the_shared_set():
     assert th.allclose(actions, candidates[q.argmax(-1)])
 
 
+@pytest.mark.parametrize("n_critics", [1, 2])
+@pytest.mark.parametrize("values_per_block", [1, 7, 300])
+def test_blocked_max_equals_the_max_in_one_piece(n_critics, values_per_block):
+    """Scoring candidates in blocks gives the one-piece max and argmax (ties to the first)."""
+    blocked = make_policy(
+        n_agents=2, share_parameters=False, n_critics=n_critics, values_per_block=values_per_block
+    )
+    whole = make_policy(n_agents=2, share_parameters=False, n_critics=n_critics, values_per_block=None)
+    whole.load_state_dict(blocked.state_dict())
+    obs = th.rand(6, 2, 3)
+    coefficients = blocked.coefficients(obs)
+    _, features = blocked.sampler.sample()
+    features = th.cat([features, features[:5]])  # repeated candidates: ties must go to the first copy
+    scores = (coefficients @ features.T).min(dim=1).values  # [B, N, K], the unblocked computation
+    values, best = blocked._best_candidates(coefficients, features)
+    assert th.allclose(values, scores.max(-1).values) and th.equal(best, scores.argmax(-1))
+    assert th.allclose(blocked._best_candidates(coefficients, features, with_index=False)[0], values)
+    for deterministic in (True,):
+        a, v = blocked.greedy(obs, deterministic=deterministic)
+        b, w = whole.greedy(obs, deterministic=deterministic)
+        assert th.equal(a, b) and th.allclose(v, w)
+    for double_q in (False, True):
+        th.manual_seed(3)
+        x = blocked.next_values(obs, double_q)
+        th.manual_seed(3)
+        assert th.allclose(x, whole.next_values(obs, double_q))
+
+
 def test_separate_agent_networks_differ_and_agent_id_is_used():
     obs = th.rand(3, 1, 3).expand(3, 2, 3)  # both agents see the same observation
     separate = make_policy(n_agents=2, share_parameters=False).coefficients(obs)
@@ -165,7 +193,7 @@ def test_double_q_values_are_the_target_at_the_online_argmax():
     assert th.all(double <= target.max(-1).values + 1e-6) and not th.allclose(double, target.max(-1).values)
 
 
-@pytest.mark.parametrize("cls", ["QF", "MADDPG"])
+@pytest.mark.parametrize("cls", ["QF", "MADDPG", "IDDPG"])
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
@@ -181,13 +209,14 @@ def test_double_q_values_are_the_target_at_the_online_argmax():
 def test_off_policy_settings_out_of_range_are_refused(cls, kwargs, match):
     from bandits import TeamQuadraticGame
 
-    from sb3_mqf import MADDPG
+    from sb3_mqf import IDDPG, MADDPG
     from sb3_mqf.envs import make_vec_env
 
     if cls == "QF":
         build = lambda: QF("MlpQFunctional", QuadraticBandit(), **kwargs)  # noqa: E731
     else:
-        build = lambda: MADDPG("MlpPolicy", make_vec_env(TeamQuadraticGame), **kwargs)  # noqa: E731
+        algo = {"MADDPG": MADDPG, "IDDPG": IDDPG}[cls]
+        build = lambda: algo("MlpPolicy", make_vec_env(TeamQuadraticGame), **kwargs)  # noqa: E731
     with pytest.raises(ValueError, match=match):
         build()
 

@@ -9,8 +9,12 @@
 # SB3's default for both), actor_activation_fn the actor's.
 # OU noise: the appendix gives no sigma; noise_std 0.15 with the reference code's
 # theta 0.2, dt 0.01 (sb3_mqf.ddpg.make_action_noise). steps_per_update = train_freq.
-# SB3's DDPG has one actor and one critic for all VecEnv indices, so IDDPG's agents share
-# parameters (the paper's reference code kept one network per agent).
+# Networks: share_parameters: false is the paper's setting (and its reference code's), one
+# actor and one critic per agent, each trained on its own agent's rows only; batch_size then
+# counts joint transitions, so every agent's networks get 512 rows of their own per update,
+# as from the paper's per-agent buffers. share_parameters: true is SB3's plain DDPG on the
+# agents layout: one actor and one critic trained on every agent's transitions (512 agent
+# transitions per update), n_agents times the samples per network of the paper's setting.
 #
 # Counting convention: n_timesteps, learning_starts and buffer_size count
 # ENVIRONMENT steps (one step of all agents), as the paper reports them; so do
@@ -41,6 +45,7 @@ LandmarkCapture-2A2L-v0:  # 2A2L: 10000 episodes x 50 steps, 5 runs
   gradient_steps: 1
   noise_type: ornstein-uhlenbeck
   noise_std: 0.15
+  share_parameters: false  # the paper's setting: one actor and one critic per agent
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, actor_activation_fn=nn.Tanh)"
 
 LandmarkCapture-5A5L-v0:  # 5A5L: 10000 episodes x 50 steps, 5 runs
@@ -58,6 +63,7 @@ LandmarkCapture-5A5L-v0:  # 5A5L: 10000 episodes x 50 steps, 5 runs
   gradient_steps: 1
   noise_type: ornstein-uhlenbeck
   noise_std: 0.15
+  share_parameters: false  # the paper's setting: one actor and one critic per agent
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, actor_activation_fn=nn.Tanh)"
 
 PredatorPrey-SPP-v0:  # S-PP: 120000 episodes x 50 steps, 3 runs
@@ -75,6 +81,7 @@ PredatorPrey-SPP-v0:  # S-PP: 120000 episodes x 50 steps, 3 runs
   gradient_steps: 1
   noise_type: ornstein-uhlenbeck
   noise_std: 0.15
+  share_parameters: false  # the paper's setting: one actor and one critic per agent
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, actor_activation_fn=nn.Tanh)"
 
 PredatorPrey-ICPP-v0:  # IC-PP: 40000 episodes x 50 steps, 3 runs
@@ -92,6 +99,7 @@ PredatorPrey-ICPP-v0:  # IC-PP: 40000 episodes x 50 steps, 3 runs
   gradient_steps: 1
   noise_type: ornstein-uhlenbeck
   noise_std: 0.15
+  share_parameters: false  # the paper's setting: one actor and one critic per agent
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, actor_activation_fn=nn.Tanh)"
 
 MultiWalkerLegs-2A1W-v0:  # 2A1W: 20000 episodes x 500 steps, 10 runs
@@ -109,6 +117,7 @@ MultiWalkerLegs-2A1W-v0:  # 2A1W: 20000 episodes x 500 steps, 10 runs
   gradient_steps: 1
   noise_type: ornstein-uhlenbeck
   noise_std: 0.15
+  share_parameters: false  # the paper's setting: one actor and one critic per agent
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, actor_activation_fn=nn.Tanh)"
 
 MultiWalkerLegs-4A2W-v0:  # 4A2W: 30000 episodes x 500 steps, 5 runs
@@ -126,4 +135,5 @@ MultiWalkerLegs-4A2W-v0:  # 4A2W: 30000 episodes x 500 steps, 5 runs
   gradient_steps: 1
   noise_type: ornstein-uhlenbeck
   noise_std: 0.15
+  share_parameters: false  # the paper's setting: one actor and one critic per agent
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.ReLU, actor_activation_fn=nn.Tanh)"

@@ -9,6 +9,10 @@ ALL of its agents, so that a mixer combines Q-values of agents that really
 acted together. (The paper's reference code keeps one buffer per agent and
 draws each agent's minibatch indices independently, so the values it sums
 into the team value come from different time steps.)
+
+:class:`AgentRowsReplayBuffer` returns the same samples flattened to one row per
+agent, in SB3's ``ReplayBufferSamples``, for per-agent networks trained by SB3's
+own update (IDDPG).
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from stable_baselines3.common.vec_env import VecNormalize
 
 
@@ -146,3 +151,42 @@ class JointReplayBuffer(ReplayBuffer):
             agent_dones,
         )
         return JointReplayBufferSamples(*tuple(map(self.to_torch, data)))
+
+
+class AgentRowsReplayBuffer(JointReplayBuffer):
+    """:class:`JointReplayBuffer` whose joint transitions come back as SB3 ``ReplayBufferSamples`` of agent rows.
+
+    For per-agent networks trained by SB3's own ``train()`` (IDDPG with one actor and
+    one critic per agent): a sample of ``B`` joint transitions is flattened to
+    ``B * n_agents`` rows, joint transition by joint transition, so that row
+    ``b * n_agents + i`` is agent ``i``'s and a policy reads the agent of a row from
+    its position (as it reads the copy-major rows of the agents layout when acting).
+    Every row carries its agent's own reward and own terminal flag (time-limit
+    truncations removed), i.e. independent learners on joint samples.
+
+    Takes :class:`JointReplayBuffer`'s arguments; storage, ``add`` and ``buffer_size``
+    are SB3's.
+    """
+
+    def sample(self, batch_size: int, env: VecNormalize | None = None) -> ReplayBufferSamples:  # type: ignore[override]
+        """Sample ``batch_size`` joint transitions as ``batch_size * n_agents`` agent rows.
+
+        :param batch_size: number of joint transitions (so each agent gets ``batch_size`` rows)
+        :param env: the ``VecNormalize`` wrapper to normalise observations and rewards with
+        :return: SB3's ``ReplayBufferSamples``: observations ``[B * n_agents, *obs_shape]``,
+            actions ``[B * n_agents, action_dim]``, rewards and dones ``[B * n_agents, 1]``
+        """
+        return super().sample(batch_size, env=env)  # type: ignore[return-value]
+
+    def _get_samples(  # type: ignore[override]
+        self, batch_inds: np.ndarray, env: VecNormalize | None = None
+    ) -> ReplayBufferSamples:
+        joint = super()._get_samples(batch_inds, env=env)
+        rows = len(batch_inds) * self.n_agents
+        return ReplayBufferSamples(
+            observations=joint.observations.reshape(rows, *joint.observations.shape[2:]),
+            actions=joint.actions.reshape(rows, -1),
+            next_observations=joint.next_observations.reshape(rows, *joint.next_observations.shape[2:]),
+            dones=joint.agent_dones.reshape(rows, 1),
+            rewards=joint.rewards.reshape(rows, 1),
+        )

@@ -3,21 +3,26 @@
 The paper's DDPG baselines are plain DDPG run two ways:
 
 - **IDDPG** on the agents layout: every agent of every copy is one VecEnv
-  index, so SB3's single actor and critic see each agent's own observation,
-  action and reward (independent learners with parameters shared across
-  agents; the paper's reference code keeps one network per agent).
+  index, each agent learning from its own observation, action and reward
+  (independent learners). With ``share_parameters=False`` (the default, the
+  paper's setting) every agent has its own actor and critic
+  (:class:`~sb3_mqf.ddpg.policies.PerAgentDDPGPolicy`, evaluated batched across
+  agents), trained on joint samples flattened to agent rows
+  (:class:`~sb3_mqf.common.buffers.AgentRowsReplayBuffer`); with
+  ``share_parameters=True`` it is SB3's DDPG as is, one actor and one critic
+  over all VecEnv indices.
 - **CDDPG** on the central layout: one joint agent per copy whose observation
   and action are the concatenations over agents and whose reward is the team
   reward.
 
 Nothing of DDPG is reimplemented: both classes are thin subclasses of
-:class:`stable_baselines3.DDPG` that check the layout, default to the paper's
-hyperparameters and exploration (Ornstein-Uhlenbeck noise), and let the actor
-and the critic have different learning rates and hidden activations, as in the
-paper's appendix (actor 2.5e-5 with tanh, critic 2.5e-4 with ReLU, 2 x 256).
-Team episode statistics come from the layouts (``info["episode"]`` once per
-copy), so ``rollout/ep_rew_mean`` is the team return, as for the QF family.
-
+:class:`stable_baselines3.DDPG` (its policy class, its ``train()``) that check
+the layout, default to the paper's hyperparameters and exploration
+(Ornstein-Uhlenbeck noise), and let the actor and the critic have different
+learning rates and hidden activations, as in the paper's appendix (actor 2.5e-5
+with tanh, critic 2.5e-4 with ReLU, 2 x 256). Team episode statistics come from
+the layouts (``info["episode"]`` once per copy), so ``rollout/ep_rew_mean`` is
+the team return, as for the QF family.
 """
 
 from __future__ import annotations
@@ -32,18 +37,21 @@ from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
 
+from sb3_mqf.common.buffers import AgentRowsReplayBuffer
 from sb3_mqf.common.utils import (
+    BudgetChecks,
     CriticLearningRate,
     check_action_space,
     check_noise,
+    check_off_policy_args,
     make_action_noise,
     require_agents_layout,
 )
-from sb3_mqf.ddpg.policies import DDPGPolicy
+from sb3_mqf.ddpg.policies import DDPGPolicy, PerAgentDDPGPolicy
 from sb3_mqf.envs.env_util import resolve_env
 
 
-class _LayoutDDPG(CriticLearningRate, DDPG):
+class _LayoutDDPG(BudgetChecks, CriticLearningRate, DDPG):
     """SB3's DDPG on one multi-agent layout, with the paper's defaults and a separate critic learning rate.
 
     :param policy: ``"MlpPolicy"`` (:class:`DDPGPolicy`) or a ``TD3Policy`` subclass
@@ -53,7 +61,8 @@ class _LayoutDDPG(CriticLearningRate, DDPG):
         actor's); ``None`` uses ``learning_rate`` for both, as SB3 does
     :param buffer_size: replay buffer size, in VecEnv-index transitions (paper: 5e5)
     :param learning_starts: uniformly random VecEnv-index transitions before learning (paper: 1e4)
-    :param batch_size: minibatch size (paper: 512)
+    :param batch_size: minibatch size (paper: 512): VecEnv-index transitions per gradient
+        step, SB3's meaning; per-agent IDDPG reads joint transitions (see :class:`IDDPG`)
     :param tau: soft target update coefficient (paper: 0.005)
     :param gamma: discount factor (paper: 0.99)
     :param train_freq: environment steps between updates; ``None``: the paper's
@@ -107,6 +116,7 @@ class _LayoutDDPG(CriticLearningRate, DDPG):
         _init_setup_model: bool = True,
     ) -> None:
         algo = type(self).__name__
+        check_off_policy_args(buffer_size, learning_starts, batch_size, tau, gamma, gradient_steps)
         env = resolve_env(env, self.layout, algo, seed)
         if env is not None:
             self._check_env(env)
@@ -161,17 +171,111 @@ class _LayoutDDPG(CriticLearningRate, DDPG):
 class IDDPG(_LayoutDDPG):
     """Independent DDPG: SB3's ``DDPG`` on the agents layout.
 
-    One actor and one critic shared by all agents (SB3's DDPG has one network
-    over all VecEnv indices), each agent learning from its own observation,
-    action and reward. Takes :class:`_LayoutDDPG`'s arguments, whose defaults are the
-    paper's 2A2L / 5A5L values (``train_freq`` 50, the paper's ``steps_per_update``).
+    Each agent learns from its own observation, action, reward and terminal flag.
+    Takes :class:`_LayoutDDPG`'s arguments, whose defaults are the paper's 2A2L / 5A5L
+    values (``train_freq`` 50, the paper's ``steps_per_update``), plus:
+
+    :param share_parameters: what ``"MlpPolicy"`` builds.
+
+        - ``False`` (default, the paper's setting and its reference code's): one actor
+          and one critic per agent (:class:`~sb3_mqf.ddpg.policies.PerAgentDDPGPolicy`),
+          trained by SB3's unchanged ``train()`` on
+          :class:`~sb3_mqf.common.buffers.AgentRowsReplayBuffer` samples. ``batch_size``
+          then counts JOINT transitions (one copy at one time step): each step every
+          agent's networks get ``batch_size`` rows of their own agent, as from the
+          paper's per-agent buffers, and SB3's losses average over all
+          ``batch_size * n_agents`` rows (so each agent's gradient is ``1 / n_agents``
+          of its own mean loss's, a scale Adam's steps do not depend on).
+        - ``True``: SB3's DDPG as is (:class:`~sb3_mqf.ddpg.policies.DDPGPolicy`, SB3's
+          ``ReplayBuffer``): one actor and one critic trained on every agent's
+          transitions; ``batch_size`` counts agent transitions, each from a random agent.
+
+        A policy class passed as ``policy`` decides itself: a ``PerAgentDDPGPolicy``
+        subclass has one network per agent, any other ``TD3Policy`` is shared.
+        ``self.share_parameters`` says which the model has.
+
+    A per-agent policy needs a replay buffer that returns agent rows in agent order:
+    ``replay_buffer_class`` is :class:`~sb3_mqf.common.buffers.AgentRowsReplayBuffer`
+    (or a subclass of it).
 
     Timesteps count agent transitions, ``train_freq`` and ``gradient_steps`` environment steps
-    (:func:`~sb3_mqf.common.utils.indices_per_copy`).
+    (:func:`~sb3_mqf.common.utils.indices_per_copy`); ``buffer_size`` and ``learning_starts``
+    count agent transitions in both settings.
     """
 
     layout = "agents"
     paper_train_freq = 50
+
+    def __init__(
+        self,
+        policy: str | type[TD3Policy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule = 2.5e-5,
+        critic_learning_rate: float | Schedule | None = 2.5e-4,
+        buffer_size: int = 500_000,
+        learning_starts: int = 10_000,
+        batch_size: int = 512,
+        tau: float = 0.005,
+        gamma: float = 0.99,
+        train_freq: int | tuple[int, str] | None = None,
+        gradient_steps: int = 1,
+        action_noise: ActionNoise | None = None,
+        noise_type: str | None = "ornstein-uhlenbeck",
+        noise_std: float = 0.15,
+        share_parameters: bool = False,
+        replay_buffer_class: type | None = None,
+        replay_buffer_kwargs: dict[str, Any] | None = None,
+        optimize_memory_usage: bool = False,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+    ) -> None:
+        algo = type(self).__name__
+        env = resolve_env(env, self.layout, algo, seed)
+        if policy == "MlpPolicy" and not share_parameters:
+            policy = PerAgentDDPGPolicy
+        per_agent = isinstance(policy, type) and issubclass(policy, PerAgentDDPGPolicy)
+        if per_agent:
+            if replay_buffer_class is None:
+                replay_buffer_class = AgentRowsReplayBuffer
+            elif not issubclass(replay_buffer_class, AgentRowsReplayBuffer):
+                raise ValueError(
+                    f"{algo} with one actor and critic per agent needs replay_buffer_class="
+                    f"AgentRowsReplayBuffer (rows in agent order), got {replay_buffer_class.__name__}"
+                )
+            if env is not None:
+                n_agents = require_agents_layout(env, algo)
+                policy_kwargs = {**(policy_kwargs or {}), "n_agents": n_agents}
+                replay_buffer_kwargs = {**(replay_buffer_kwargs or {}), "n_agents": n_agents}
+        self.share_parameters = not per_agent
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            critic_learning_rate=critic_learning_rate,
+            buffer_size=buffer_size,
+            learning_starts=learning_starts,
+            batch_size=batch_size,
+            tau=tau,
+            gamma=gamma,
+            train_freq=train_freq,
+            gradient_steps=gradient_steps,
+            action_noise=action_noise,
+            noise_type=noise_type,
+            noise_std=noise_std,
+            replay_buffer_class=replay_buffer_class,
+            replay_buffer_kwargs=replay_buffer_kwargs,
+            optimize_memory_usage=optimize_memory_usage,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            seed=seed,
+            device=device,
+            _init_setup_model=_init_setup_model,
+        )
 
     def _check_env(self, env: Any) -> None:
         require_agents_layout(env, type(self).__name__)
