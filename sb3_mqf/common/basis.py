@@ -59,6 +59,14 @@ def _factor_positions(indices: th.Tensor, rank: int) -> th.Tensor:
     return positions
 
 
+def _power_table(actions: th.Tensor, rank: int) -> th.Tensor:
+    """``a**n`` for ``n = 0..rank`` by repeated multiplication (cheaper than ``pow``); ``[..., d, rank + 1]``."""
+    table = [th.ones_like(actions), actions]
+    for _ in range(1, rank):
+        table.append(table[-1] * actions)
+    return th.stack(table, dim=-1)
+
+
 def _legendre_table(actions: th.Tensor, rank: int) -> th.Tensor:
     """``P_n(a)`` for ``n = 0..rank`` by Bonnet's recursion; shape ``[..., d, rank + 1]``."""
     table = [th.ones_like(actions), actions]
@@ -93,7 +101,10 @@ class ActionBasis(nn.Module):
         self.scale_by_norm = scale_by_norm
         indices = multi_indices(action_dim, rank)
         self.register_buffer("indices", indices, persistent=False)
-        self.register_buffer("factor_positions", _factor_positions(indices, rank), persistent=False)
+        # [rank, n_terms]: row j holds every term's j-th factor, contiguous for index_select.
+        self.register_buffer(
+            "factor_positions", _factor_positions(indices, rank).T.contiguous(), persistent=False
+        )
         squared_norms = (indices**2).sum(dim=1).float().clamp(min=1.0)
         scale = 1.0 / squared_norms if scale_by_norm else th.ones(len(indices))
         if basis == "fourier":
@@ -116,14 +127,16 @@ class ActionBasis(nn.Module):
             phase = (math.pi / 2.0) * (actions @ self.indices.to(actions.dtype).T)
             values = th.cat([th.cos(phase), th.sin(phase)], dim=-1)
         else:
-            if self.basis == "polynomial":
-                exponents = th.arange(self.rank + 1, device=actions.device, dtype=actions.dtype)
-                table = actions.unsqueeze(-1) ** exponents  # [..., d, rank + 1]
-            else:
-                table = _legendre_table(actions, self.rank)
+            table = (
+                _power_table(actions, self.rank)
+                if self.basis == "polynomial"
+                else _legendre_table(actions, self.rank)
+            )
             flat = table.flatten(-2)  # [..., d * (rank + 1)]
-            factors = flat.index_select(-1, self.factor_positions.flatten())
-            values = factors.unflatten(-1, self.factor_positions.shape).prod(dim=-1)  # [..., n_terms]
+            # A term is the product of its rank factors: one gather per factor, multiplied in place.
+            values = flat.index_select(-1, self.factor_positions[0])
+            for j in range(1, self.rank):
+                values.mul_(flat.index_select(-1, self.factor_positions[j]))
         return values * self.scale.to(values.dtype)
 
     def extra_repr(self) -> str:
