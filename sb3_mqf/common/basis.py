@@ -110,6 +110,7 @@ class ActionBasis(nn.Module):
         if basis == "fourier":
             scale = th.cat([scale, scale])
         self.register_buffer("scale", scale, persistent=False)
+        self.unit_scale = not scale_by_norm  # every term's scale is 1: skip the product
 
     @property
     def n_terms(self) -> int:
@@ -137,7 +138,7 @@ class ActionBasis(nn.Module):
             values = flat.index_select(-1, self.factor_positions[0])
             for j in range(1, self.rank):
                 values.mul_(flat.index_select(-1, self.factor_positions[j]))
-        return values * self.scale.to(values.dtype)
+        return values if self.unit_scale else values * self.scale.to(values.dtype)
 
     def extra_repr(self) -> str:
         return f"basis={self.basis}, action_dim={self.action_dim}, rank={self.rank}, n_terms={self.n_terms}"

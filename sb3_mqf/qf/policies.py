@@ -187,14 +187,21 @@ class QFunctionalPolicy(AgentsPolicy):
         """
         n_candidates = len(features)
         lead = coefficients.shape[:-1]
-        flat = coefficients.reshape(
-            -1, coefficients.shape[-1]
-        )  # one matrix product, not a batch of small ones
-        block = n_candidates if self.values_per_block is None else max(1, self.values_per_block // len(flat))
+        flat = coefficients.reshape(-1, coefficients.shape[-1])  # one product, not a batch of small ones
+        rows = len(flat)
+        block = n_candidates if self.values_per_block is None else max(1, self.values_per_block // rows)
+        block = min(block, n_candidates)
+        # One output buffer for all blocks: allocating each block afresh costs as much as scoring it.
+        # (Not when the values are differentiated: out= products have no gradient.)
+        buffer = None if th.is_grad_enabled() and flat.requires_grad else flat.new_empty(rows, block)
         values, best = th.empty(0), th.empty(0, dtype=th.long)
         for start in range(0, n_candidates, block):
             chunk = features[start : start + block]
-            scores = self._critic_min((flat @ chunk.T).view(*lead, len(chunk)))  # [B, N, block]
+            if buffer is None:
+                products = flat @ chunk.T
+            else:
+                products = th.mm(flat, chunk.T, out=buffer[:, : len(chunk)])
+            scores = self._critic_min(products.view(*lead, len(chunk)))  # [B, N, block]
             if not with_index:
                 block_values = scores.amax(dim=-1)
                 values = block_values if start == 0 else th.maximum(values, block_values)

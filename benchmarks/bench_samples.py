@@ -1,0 +1,126 @@
+"""What more sampled actions cost: MQF's gradient step and acting at 1 000 and 10 000 candidates.
+
+Why: the walker scenarios score 10 000 sampled actions per greedy evaluation where the
+particle scenarios score 1 000. The target's max over ``[batch, agents, samples]`` values
+is taken in blocks that stay in cache (``values_per_block``);
+this measures the training step and the acting step at both sizes, blocked and in one
+piece (``values_per_block=None``), in one process and interleaved, on LandmarkCapture-2A2L
+at the paper's sizes (3 x 256 tanh, one network per agent, batch 512).
+
+Run::
+
+    OMP_NUM_THREADS=1 nice -n 10 .venv/bin/python benchmarks/bench_samples.py --repeats 5
+
+Results go to ``docs/results/bench_samples.json`` and a Markdown table is printed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import time
+import warnings
+from pathlib import Path
+
+import torch as th
+
+from sb3_mqf import MQF
+from sb3_mqf.envs import make_vec_env
+from sb3_mqf.qf.policies import DEFAULT_VALUES_PER_BLOCK
+
+#: The warm-up fills the replay buffer with random actions on purpose.
+warnings.filterwarnings("ignore", message="learning_starts=")
+
+ENV_ID = "LandmarkCapture-2A2L-v0"
+RESULTS = Path(__file__).resolve().parent.parent / "docs" / "results" / "bench_samples.json"
+
+
+def make_model(n_samples: int, block: int | None, warmup: int) -> MQF:
+    """MQF at the paper's 2A2L sizes with a buffer of ``warmup`` random env steps and no update yet."""
+    env = make_vec_env(ENV_ID, n_envs=1, seed=0)
+    policy_kwargs = dict(net_arch=[256, 256, 256], n_action_samples=n_samples, values_per_block=block)
+    model = MQF(
+        "MlpQFunctional",
+        env,
+        learning_starts=warmup * env.num_envs,
+        batch_size=512,
+        share_parameters=False,
+        policy_kwargs=policy_kwargs,
+        seed=0,
+    )
+    model.learn(warmup * env.num_envs)
+    return model
+
+
+def time_train(model: MQF, steps: int) -> float:
+    """Seconds per gradient step."""
+    start = time.perf_counter()
+    model.train(gradient_steps=steps, batch_size=512)
+    return (time.perf_counter() - start) / steps
+
+
+def time_act(model: MQF, calls: int) -> float:
+    """Seconds per exploring (fresh candidate set) action of one env copy."""
+    obs = model.get_env().reset()
+    start = time.perf_counter()
+    for _ in range(calls):
+        model.policy.predict(obs, deterministic=False)
+    return (time.perf_counter() - start) / calls
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--steps", type=int, default=20, help="gradient steps per timing")
+    parser.add_argument("--calls", type=int, default=200, help="acting calls per timing")
+    parser.add_argument("--warmup", type=int, default=600, help="random env steps filling the buffer")
+    args = parser.parse_args()
+    th.set_num_threads(1)
+    configs = {
+        "1000 blocked": (1000, DEFAULT_VALUES_PER_BLOCK),
+        "10000 blocked": (10_000, DEFAULT_VALUES_PER_BLOCK),
+        "1000 one piece": (1000, None),
+        "10000 one piece": (10_000, None),
+    }
+    models = {name: make_model(n, block, args.warmup) for name, (n, block) in configs.items()}
+    train: dict[str, list[float]] = {name: [] for name in configs}
+    act: dict[str, list[float]] = {name: [] for name in configs}
+    names = list(configs)
+    for repeat in range(args.repeats):
+        order = names[repeat % len(names) :] + names[: repeat % len(names)]
+        for name in order:
+            train[name].append(time_train(models[name], args.steps))
+            act[name].append(time_act(models[name], args.calls))
+    result = {
+        name: {"train_ms": 1e3 * statistics.median(train[name]), "act_ms": 1e3 * statistics.median(act[name])}
+        for name in names
+    }
+    for kind in ("blocked", "one piece"):
+        base = result[f"1000 {kind}"]
+        for key in ("train_ms", "act_ms"):
+            result[f"10000 {kind}"][key.replace("_ms", "_ratio")] = result[f"10000 {kind}"][key] / base[key]
+    meta = {
+        "env": ENV_ID,
+        "threads": th.get_num_threads(),
+        "torch": th.__version__,
+        "python": platform.python_version(),
+        "repeats": args.repeats,
+        "steps": args.steps,
+        "calls": args.calls,
+    }
+    RESULTS.parent.mkdir(parents=True, exist_ok=True)
+    RESULTS.write_text(json.dumps({"meta": meta, "results": result}, indent=2))
+    print("| samples | max | train step ms | x 1000 | act ms | x 1000 |")
+    print("|---|---|---|---|---|---|")
+    for name in names:
+        n, kind = name.split(" ", 1)
+        r = result[name]
+        ratio_t = f"{r['train_ratio']:.2f}" if "train_ratio" in r else "1"
+        ratio_a = f"{r['act_ratio']:.2f}" if "act_ratio" in r else "1"
+        print(f"| {n} | {kind} | {r['train_ms']:.1f} | {ratio_t} | {r['act_ms']:.2f} | {ratio_a} |")
+
+
+if __name__ == "__main__":
+    main()
