@@ -165,7 +165,7 @@ def test_counting_convention_and_lin_schedule():
         "eval_freq": 50_000,
         "save_freq": None,
     }
-    hyperparams, _ = prepare("mqf", ENV, ["learning_rate:lin_1e-3", "buffer_size:100"])
+    hyperparams, _ = prepare("mqf", ENV, ["learning_rate:lin_1e-3", "buffer_size:100", "batch_size:32"])
     venv, eval_env = make_envs("mqf", ENV, hyperparams, seed=0)
     model = build_model("mqf", hyperparams, venv, seed=0, device="cpu")
     assert model.lr_schedule(1.0) == pytest.approx(1e-3) and model.lr_schedule(0.5) == pytest.approx(5e-4)
@@ -282,7 +282,8 @@ def test_interrupt_saves_model_and_resume_continues(tmp_path, monkeypatch, capsy
     run = Path("logs/mqf") / f"{ENV}_1"
     model = MQF.load(run / f"{ENV}.zip")  # the interrupted run left a loadable model
     assert model.num_timesteps == 300  # SB3 timesteps: 150 env steps of 2 agents
-    assert (run / "checkpoint.zip").is_file() and (run / "replay_buffer.pkl").is_file()
+    assert (run / "checkpoint.zip").is_file() and (run / "replay_buffer.npz").is_file()
+    assert load_config(run)["status"] == "interrupted" and not (run / "train.lock").exists()
     with np.load(run / "evaluations.npz") as data:
         assert data["timesteps"].tolist() == [100]
 
@@ -294,11 +295,41 @@ def test_interrupt_saves_model_and_resume_continues(tmp_path, monkeypatch, capsy
         assert data["timesteps"].tolist() == [100, 200, 300]
     config = yaml.safe_load((run / "config.yml").read_text())
     assert config["resumed"][0]["from_env_steps"] == 150 and config["seed"] == 3
-    assert not (run / "replay_buffer.pkl").exists()  # removed after a completed run
+    assert not (run / "replay_buffer.npz").exists()  # removed after a completed run
+    assert config["status"] == "complete"
 
     # Extending a finished run: --resume without a folder picks the latest run, -n raises the budget.
     assert main(["train", "--algo", "mqf", "--env", ENV, "--resume", "-n", "400", "--verbose", "0"]) == 0
     assert MQF.load(run / f"{ENV}.zip").num_timesteps == 800
+
+
+def test_tensorboard_flag_writes_event_files(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main([*TRAIN, "-n", "100", "--seed", "0", "-tb", "--hyperparams", *TINY]) == 0
+    events = list((Path("logs/mqf") / f"{ENV}_1" / "tb").rglob("events.out.tfevents.*"))
+    assert events and events[0].stat().st_size > 0
+
+
+def test_tensorboard_is_in_the_dev_extra():
+    """``bash scripts/setup.sh`` installs ``.[dev]``: -tb must work after it."""
+    tomllib = pytest.importorskip("tomllib")
+    extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["optional-dependencies"]
+    assert any(req.startswith("tensorboard") for req in extras["dev"])
+    assert '-e ".[dev]"' in (ROOT / "scripts" / "setup.sh").read_text()
+
+
+def test_tensorboard_missing_is_one_line(tmp_path, monkeypatch, capsys):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "tensorboard" else real(name, *a)
+    )
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exc:
+        main([*TRAIN, "-n", "100", "-tb", "--hyperparams", *TINY])
+    assert exc.value.code == 2 and "-tb needs TensorBoard" in capsys.readouterr().err
+    assert not Path("logs").exists()
 
 
 @pytest.mark.parametrize(

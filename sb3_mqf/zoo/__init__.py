@@ -1,8 +1,12 @@
 """The experiment pipeline behind the ``sb3-mqf`` command (rl-baselines3-zoo's workflow).
 
 :mod:`~sb3_mqf.zoo.cli` parses the command line and calls ``train``
-(:mod:`~sb3_mqf.zoo.train`), ``evaluate``, ``plot`` or ``report``; below them,
-:mod:`~sb3_mqf.zoo.build` turns a YAML entry (:mod:`~sb3_mqf.zoo.hyperparams`)
-into envs and a model, and :mod:`~sb3_mqf.zoo.run_folder` reads and writes run
-folders.
+(:mod:`~sb3_mqf.zoo.train`, one :mod:`~sb3_mqf.zoo.job` per run), ``evaluate``,
+``plot`` or ``report``; below them, :mod:`~sb3_mqf.zoo.build` turns a YAML
+entry (:mod:`~sb3_mqf.zoo.hyperparams`) into envs and a model,
+:mod:`~sb3_mqf.zoo.run_folder` reads and writes a run folder's files,
+:mod:`~sb3_mqf.zoo.runs` finds runs and tells the finished ones,
+:mod:`~sb3_mqf.zoo.checkpoints` (with :mod:`~sb3_mqf.zoo.replay_buffer`) writes
+checkpoints and picks the one to resume from, and :mod:`~sb3_mqf.zoo.locks`
+keeps one process per run.
 """

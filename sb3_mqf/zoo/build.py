@@ -1,12 +1,17 @@
 """From ``--algo``, ``--env`` and overrides to a run's envs and model.
 
-Everything here that can fail on user input raises :class:`ZooError` before
-any run folder exists (:func:`prepare`), or names the algorithm when its
-constructor refuses a value (:func:`build_model`).
+Everything here that can fail on user input raises :class:`ZooError`:
+:func:`prepare` checks the entry, and :func:`check_buildable` builds its envs
+and model once, so that ``train`` creates a run folder only for a run that
+can start. :func:`build_model` names the algorithm when its constructor
+refuses a value, and :func:`memory_error` turns running out of memory into
+one line naming the values that decide the memory used.
 """
 
 from __future__ import annotations
 
+import re
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -17,10 +22,12 @@ from sb3_mqf.zoo.hyperparams import algo_kwargs, load_entry, parse_overrides, va
 __all__ = [
     "EVAL_SEED_OFFSET",
     "build_model",
+    "check_buildable",
     "check_env_id",
     "env_layout",
     "make_env",
     "make_envs",
+    "memory_error",
     "prepare",
 ]
 
@@ -81,7 +88,24 @@ def prepare(
             raise ZooError(f"-n/--n-timesteps must be positive, got {n_timesteps}")
         merged["n_timesteps"] = int(n_timesteps)
     validate_keys(merged, cls, env_id, path, sources)
+    check_counts(merged, env_id, path, sources)
     return merged, path
+
+
+def check_counts(
+    hyperparams: dict[str, Any], env_id: str, path: str | Path, sources: dict[str, str] | None = None
+) -> None:
+    """Refuse an ``n_timesteps`` or ``n_envs`` that is not a positive integer (the constructor checks the rest).
+
+    :raises ZooError: naming the key, where it was set and the value
+    """
+    for key in ("n_timesteps", "n_envs"):
+        value = hyperparams.get(key, 1)
+        if isinstance(value, float) and value.is_integer():
+            value = hyperparams[key] = int(value)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            where = (sources or {}).get(key, path)
+            raise ZooError(f"{where}: entry {env_id!r}: {key} must be a positive integer, got {value!r}")
 
 
 def env_layout(algo: str) -> str:
@@ -147,3 +171,74 @@ def build_model(
         )
     except (TypeError, ValueError, KeyError) as exc:
         raise ZooError(f"{cls.__name__}: {' '.join(str(exc).split())}") from None
+    except (RuntimeError, MemoryError) as exc:
+        error = memory_error(exc, hyperparams, "building the model")
+        if error is None:
+            raise
+        raise error from None
+
+
+def check_buildable(algo: str, env_id: str, hyperparams: dict[str, Any], device: str = "auto") -> None:
+    """Build the run's envs and model once and discard them: every error of :func:`build_model`, before
+    anything is written.
+
+    :raises ZooError: as :func:`make_envs` and :func:`build_model`
+    """
+    venv, eval_env = make_envs(algo, env_id, hyperparams, seed=0)
+    try:
+        with warnings.catch_warnings():  # the real build warns again; say it once
+            warnings.simplefilter("ignore")
+            build_model(algo, hyperparams, venv, seed=0, device=device)
+    finally:
+        venv.close()
+        eval_env.close()
+
+
+_ALLOCATION_RE = re.compile(r"allocate (\d+ bytes|[\d.]+ ?[KMGT]i?B)", re.IGNORECASE)
+
+
+def memory_error(exc: BaseException, hyperparams: dict[str, Any], when: str) -> ZooError | None:
+    """A one-line :class:`ZooError` for running out of memory (``None`` for any other error).
+
+    Torch signals it with a ``RuntimeError`` (``DefaultCPUAllocator: can't allocate memory``, ``CUDA out
+    of memory``), NumPy with ``MemoryError``. The message names the values that size the model's
+    arrays: ``n_action_samples``, ``batch_size``, ``buffer_size``.
+
+    :param exc: the exception
+    :param hyperparams: the run's merged entry
+    :param when: what was running (``building the model``, ``training``)
+    """
+    text = str(exc)
+    if not isinstance(exc, MemoryError) and not any(
+        s in text.lower() for s in ("out of memory", "can't allocate memory", "not enough memory")
+    ):
+        return None
+    match = _ALLOCATION_RE.search(text)
+    size = match.group(1) if match else "more than is free"
+    if match and match.group(1).endswith(" bytes"):
+        gb = int(match.group(1).split()[0]) / 1e9
+        size = f"{gb / 1000:.3g} TB" if gb >= 1000 else f"{gb:.3g} GB"
+    values = _sizes(hyperparams)
+    return ZooError(
+        f"out of memory {when} (it asked for {size}) with {values}; lower these with --hyperparams "
+        "(n_action_samples in policy_kwargs)"
+    )
+
+
+def _sizes(hyperparams: dict[str, Any]) -> str:
+    from sb3_mqf.zoo.safe_eval import safe_eval
+
+    policy_kwargs = hyperparams.get("policy_kwargs") or {}
+    if isinstance(policy_kwargs, str):
+        try:
+            policy_kwargs = safe_eval(policy_kwargs)
+        except ValueError:
+            policy_kwargs = {}
+    found = {
+        "n_action_samples": policy_kwargs.get("n_action_samples")
+        if isinstance(policy_kwargs, dict)
+        else None,
+        "batch_size": hyperparams.get("batch_size"),
+        "buffer_size": hyperparams.get("buffer_size"),
+    }
+    return ", ".join(f"{k}={v}" for k, v in found.items() if v is not None) or "these hyperparameters"

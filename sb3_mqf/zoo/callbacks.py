@@ -8,7 +8,9 @@ layout, and the team reward plus the scenario's metrics (``success``,
 ``evaluations.npz``, ``evaluations.csv`` and the SB3 logger (TensorBoard with
 ``-tb``) under ``eval/``. :class:`AtomicCheckpointCallback` saves with
 :func:`~sb3_mqf.zoo.run_folder.save_checkpoint`, so a run killed mid-write
-keeps its previous checkpoint intact.
+keeps its previous checkpoint intact. :class:`MonitorCallback` writes the
+training episodes, each with the step at which it ended, so that a resumed
+run can drop the rows logged after its checkpoint.
 """
 
 from __future__ import annotations
@@ -22,7 +24,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_mqf.common.utils import indices_per_copy
-from sb3_mqf.zoo.run_folder import read_evaluations, save_checkpoint, write_evaluations
+from sb3_mqf.zoo.checkpoints import save_checkpoint
+from sb3_mqf.zoo.run_folder import MONITOR_STEPS, monitor_file, read_evaluations, write_evaluations
 
 __all__ = ["AtomicCheckpointCallback", "GreedyEvalCallback", "MonitorCallback", "collect_episodes"]
 
@@ -178,29 +181,43 @@ class MonitorCallback(BaseCallback):
     first VecEnv index; this callback writes those records with SB3's
     ``ResultsWriter``, so ``stable_baselines3.common.monitor.load_results``
     reads the files. It serves every layout in one way, and adds the metric
-    columns that the layouts' own ``monitor_dir`` files do not have.
+    columns that the layouts' own ``monitor_dir`` files do not have, and the
+    steps at the episode's end (``timesteps`` in environment steps,
+    ``sb3_timesteps``).
 
     :param run_dir: the run folder
     :param env_id: written in the files' headers
-    :param append: keep existing files (a resumed run) instead of starting them anew
+    :param resumed: per env copy, the last time ``t`` and the columns of the file to append to
+        (:func:`~sb3_mqf.zoo.run_folder.trim_monitors`); ``None`` starts the files anew. Appended rows
+        continue the time column from that ``t``, so it does not jump back.
     """
 
-    def __init__(self, run_dir: str | Path, env_id: str, append: bool = False, verbose: int = 0):
+    def __init__(
+        self,
+        run_dir: str | Path,
+        env_id: str,
+        resumed: dict[int, tuple[float, list[str]]] | None = None,
+        verbose: int = 0,
+    ):
         super().__init__(verbose)
         self.run_dir = Path(run_dir)
         self.env_id = env_id
-        self.append = append
-        self._writers: dict[int, Any] = {}
+        self.resumed = dict(resumed or {})
+        self._writers: dict[int, tuple[Any, tuple[str, ...], float]] = {}
 
-    def _writer(self, copy: int, keys: tuple[str, ...]) -> Any:
+    def _writer(self, copy: int, keys: tuple[str, ...]) -> tuple[Any, tuple[str, ...], float]:
         from stable_baselines3.common.monitor import ResultsWriter
 
         if copy not in self._writers:
-            path = self.run_dir / f"{copy}.monitor.csv"
-            append = self.append and path.exists()
-            self._writers[copy] = ResultsWriter(
+            path = self.run_dir / monitor_file(copy)
+            t_offset, columns = self.resumed.get(copy, (0.0, None))
+            append = columns is not None and path.exists()
+            if append:
+                keys = tuple(c for c in columns if c not in _EPISODE_KEYS)  # the file's own columns
+            writer = ResultsWriter(
                 str(path), header={"env_id": self.env_id}, extra_keys=keys, override_existing=not append
             )
+            self._writers[copy] = (writer, keys, t_offset if append else 0.0)
         return self._writers[copy]
 
     def _on_step(self) -> bool:
@@ -209,11 +226,22 @@ class MonitorCallback(BaseCallback):
         for copy in range(len(infos) // per_copy):
             episode = infos[copy * per_copy].get("episode")
             if episode is not None:
-                keys = tuple(sorted(k for k in episode if k not in _EPISODE_KEYS))
-                self._writer(copy, keys).write_row({k: episode[k] for k in (*_EPISODE_KEYS, *keys)})
+                metrics = tuple(sorted(k for k in episode if k not in _EPISODE_KEYS))
+                writer, keys, t_offset = self._writer(copy, (*MONITOR_STEPS, *metrics))
+                row = {
+                    **episode,
+                    "t": round(float(episode["t"]) + t_offset, 6),
+                    "timesteps": self.num_timesteps // per_copy,
+                    "sb3_timesteps": self.num_timesteps,
+                }
+                writer.write_row({k: row.get(k, "") for k in (*_EPISODE_KEYS, *keys)})
         return True
 
     def _on_training_end(self) -> None:
-        for writer in self._writers.values():
+        self.close()
+
+    def close(self) -> None:
+        """Close the files (also after an interrupted ``learn``, which skips ``_on_training_end``)."""
+        for writer, _, _ in self._writers.values():
             writer.close()
         self._writers.clear()

@@ -144,6 +144,7 @@ def _add_plot(sub: Any) -> None:
     p.add_argument("--metric", default="reward", help="reward (team reward) or a metric such as success")
     p.add_argument("-o", "--output", default=None, help="PNG path (default <log_folder>/<env>_<metric>.png)")
     p.add_argument("--title", default=None)
+    _add_include_unfinished(p)
     p.set_defaults(func=plot_command)
 
 
@@ -157,7 +158,16 @@ def _add_report(sub: Any) -> None:
     p.add_argument("--table", choices=("1", "2", "all"), default="all")
     p.add_argument("--env", nargs="+", default=None, help="only the columns of these env ids")
     p.add_argument("-o", "--output", default=None, help="Markdown file (default: print)")
+    _add_include_unfinished(p)
     p.set_defaults(func=report_command)
+
+
+def _add_include_unfinished(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--include-unfinished",
+        action="store_true",
+        help="also count runs that did not reach their budget (interrupted, killed); their method gets a *",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:

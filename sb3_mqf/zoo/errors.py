@@ -1,16 +1,38 @@
-"""The one exception type of the experiment pipeline.
+"""The exception types of the experiment pipeline.
 
 Every mistake a user can make on the command line (an unknown algorithm or env
 id, a YAML key the algorithm does not take, a malformed ``--hyperparams``
-entry, a folder that is not a run) raises :class:`ZooError` with a one-line
-message; :func:`sb3_mqf.zoo.cli.main` prints it to stderr and exits non-zero
-without a traceback. Library callers can catch it like any other exception.
+entry, a folder that is not a run, a damaged file) raises :class:`ZooError`
+with a one-line message; :func:`sb3_mqf.zoo.cli.main` prints it to stderr and
+exits non-zero without a traceback. Library callers can catch it like any
+other exception.
 """
 
 from __future__ import annotations
 
-__all__ = ["ZooError"]
+from pathlib import Path
+
+__all__ = ["DamagedFileError", "ZooError"]
 
 
 class ZooError(Exception):
     """A user error of the experiment pipeline; the message is one line meant for the user."""
+
+
+class DamagedFileError(ZooError):
+    """A run's file that cannot be read (truncated, corrupt, or not what its name says).
+
+    :param path: the file
+    :param reason: what is wrong with it (one line)
+    :param advice: what the user can do (one line)
+    """
+
+    def __init__(self, path: str | Path, reason: str, advice: str = ""):
+        self.path = Path(path)
+        self.reason = " ".join(str(reason).split())[:200]
+        self.advice = advice
+        super().__init__(f"{self.path} is damaged ({self.reason})" + (f"; {advice}" if advice else ""))
+
+    def with_advice(self, advice: str) -> DamagedFileError:
+        """The same damage with other advice."""
+        return DamagedFileError(self.path, self.reason, advice)

@@ -10,6 +10,7 @@ The result also goes to ``<run>/final_evaluation.json``, which
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -17,8 +18,10 @@ import numpy as np
 
 from sb3_mqf.zoo.algos import get_algo
 from sb3_mqf.zoo.build import make_env
+from sb3_mqf.zoo.checkpoints import load_algorithm
 from sb3_mqf.zoo.errors import ZooError
-from sb3_mqf.zoo.run_folder import CHECKPOINT, find_run, load_config, model_file, write_final_evaluation
+from sb3_mqf.zoo.run_folder import CHECKPOINT, load_config, model_file, write_final_evaluation
+from sb3_mqf.zoo.runs import find_run, run_status
 from sb3_mqf.zoo.stats import mean_ci
 
 __all__ = ["evaluate_command", "evaluate_run", "load_model", "write_gif"]
@@ -33,7 +36,11 @@ def load_model(
         hint = "" if checkpoint else " (the run has not finished; try --checkpoint)"
         raise ZooError(f"{run_dir}: no model file {path.name}{hint}")
     cls = get_algo(config["algo"]).load_class()
-    return cls.load(path, env=env, device=device)
+    if checkpoint:
+        advice = "resume the run (train --resume) to write a new one"
+    else:
+        advice = "evaluate its checkpoint with --checkpoint, or train the run again"
+    return load_algorithm(cls, path, advice, env=env, device=device)
 
 
 def evaluate_run(
@@ -127,4 +134,7 @@ def evaluate_command(args: Any) -> int:
     if args.gif:
         frames = write_gif(run_dir, args.gif, args.seed, args.fps, args.checkpoint)
         print(f"wrote {args.gif} ({frames} frames)")
+    status = run_status(run_dir, config)
+    if status != "complete":
+        print(f"note: {run_dir} is unfinished ({status}); report and plot leave it out", file=sys.stderr)
     return 0

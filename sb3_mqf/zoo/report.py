@@ -5,7 +5,9 @@ Student's t half-width over seeds, and the number of seeds: ``80.12 ± 1.03
 (n=5)``. A run's final value is its ``final_evaluation.json`` (written by
 ``sb3-mqf evaluate``, the paper's protocol with ``-n 10000``) when present,
 else the mean of its last training-time evaluation. ``--paper`` adds the
-paper's number (mean ± 95% CI over its runs) after ours.
+paper's number (mean ± 95% CI over its runs) after ours. Only complete runs
+count: unfinished ones are left out with one line naming them, or, with
+``--include-unfinished``, pooled in and their method marked ``*``.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from typing import Any
 
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.paper import METHODS, METRIC_NAMES, PAPER, TABLES
-from sb3_mqf.zoo.run_folder import Run, check_one_budget, find_runs
+from sb3_mqf.zoo.runs import Run, check_one_budget, find_runs, split_unfinished
 from sb3_mqf.zoo.stats import mean_ci
 
 __all__ = ["cell_values", "render_table", "report_command"]
@@ -44,9 +46,10 @@ def render_table(
     values: dict[tuple[str, str, str], list[float]],
     paper: bool = False,
     envs: list[str] | None = None,
+    marked: set[str] | None = None,
 ) -> str:
     """One of the paper's tables as Markdown (rows: methods; columns: env x metric), only the
-    columns of ``envs`` when given."""
+    columns of ``envs`` when given; methods in ``marked`` (with unfinished runs) get a ``*``."""
     title, columns = TABLES[table]
     if envs is not None:
         columns = [column for column in columns if column[0] in envs]
@@ -55,7 +58,7 @@ def render_table(
     header = ["method"] + [f"{short} {METRIC_NAMES[m]}" for _, short, metrics in columns for m in metrics]
     lines = [f"### {title}", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for label in rows:
-        cells = [label]
+        cells = [f"{label}*" if label in (marked or set()) else label]
         for env, _, metrics in columns:
             for metric in metrics:
                 seeds = values.get((label, env, metric), [])
@@ -76,7 +79,11 @@ def report_command(args: Any) -> int:
     runs = find_runs(args.log_folder)
     if not runs:
         raise ZooError(f"no runs under {args.log_folder}")
+    runs = split_unfinished(runs, args.include_unfinished, "report")
+    if not runs:
+        raise ZooError(f"no finished runs under {args.log_folder} (--include-unfinished counts the others)")
     check_one_budget(runs)
+    marked = {run.label for run in runs if not run.complete}
     values = cell_values(runs)
     tables = ["1", "2"] if args.table == "all" else [args.table]
     envs = args.env
@@ -91,7 +98,11 @@ def report_command(args: Any) -> int:
     intro = "Final greedy evaluation: mean ± 95% CI (Student's t over seeds), n = seeds" + (
         "; after 'vs': the paper (mean ± 95% CI over its runs)." if args.paper else "."
     )
-    text = intro + "\n\n" + "\n\n".join(render_table(t, values, args.paper, envs) for t in tables) + "\n"
+    if marked:
+        intro += " \\* counts unfinished runs (--include-unfinished)."
+    text = (
+        intro + "\n\n" + "\n\n".join(render_table(t, values, args.paper, envs, marked) for t in tables) + "\n"
+    )
     if args.output:
         Path(args.output).write_text(text)
         print(f"wrote {args.output}")

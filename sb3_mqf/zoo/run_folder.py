@@ -6,56 +6,62 @@ largest existing::
 
     <env_id>.zip           the final model (also written on Ctrl-C)
     config.yml             the exact configuration: hyperparameters in environment steps,
-                           the same counts in SB3 timesteps, seed, command, versions
+                           the same counts in SB3 timesteps, seed, command, versions, and
+                           ``status`` (running / interrupted / complete, written last)
     evaluations.npz/.csv   greedy evaluations during training
     0.monitor.csv          training episodes of each env copy (SB3's monitor format)
     checkpoint.zip         the latest checkpoint (model + step counter)
-    replay_buffer.pkl      its replay buffer (kept after the end with --save-replay-buffer)
+    replay_buffer.npz      its replay buffer (kept after the end with --save-replay-buffer)
+    checkpoint.prev.zip    the checkpoint before it, and its replay_buffer.prev.npz
+    train.lock             held while a process trains the run (:mod:`~sb3_mqf.zoo.locks`)
     final_evaluation.json  written by ``sb3-mqf evaluate``
     tb/                    TensorBoard events (with bare -tb)
 
-Files that a kill could leave half-written go through :func:`atomic_write`.
-``plot`` and ``report`` read runs at any depth under a folder
-(:func:`find_runs`), grouped by the method that ran, whatever folder they sit in.
+Files that a kill could leave half-written go through :func:`atomic_write`;
+checkpoints are written by :mod:`~sb3_mqf.zoo.checkpoints`. ``plot`` and
+``report`` read runs at any depth under a folder (:func:`find_runs`), grouped
+by the method that ran, whatever folder they sit in, and count only complete
+runs (:attr:`Run.status`) unless asked otherwise.
 """
 
 from __future__ import annotations
 
 import csv
 import json
-import math
 import os
 import re
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
 
-from sb3_mqf.zoo.algos import method_label
-from sb3_mqf.zoo.errors import ZooError
+from sb3_mqf.zoo.errors import DamagedFileError, ZooError
 
 __all__ = [
     "CHECKPOINT",
+    "CHECKPOINT_PREV",
     "CONFIG",
     "EVALUATIONS_CSV",
     "EVALUATIONS_NPZ",
     "FINAL_EVALUATION",
+    "LEGACY_REPLAY_BUFFER",
+    "MONITOR_STEPS",
     "REPLAY_BUFFER",
-    "Run",
-    "allocate_run_dirs",
+    "REPLAY_BUFFER_PREV",
+    "STATUS",
     "atomic_write",
-    "check_one_budget",
-    "find_run",
-    "find_runs",
-    "latest_run_of_each_seed",
+    "damaged_name",
     "load_config",
     "model_file",
-    "numbered_runs",
+    "monitor_file",
+    "read_curve",
     "read_evaluations",
-    "save_checkpoint",
+    "read_final_evaluation",
+    "remove_temporaries",
+    "temporary_path",
+    "trim_monitors",
     "write_config",
     "write_evaluations",
     "write_final_evaluation",
@@ -63,10 +69,18 @@ __all__ = [
 
 CONFIG = "config.yml"
 CHECKPOINT = "checkpoint.zip"
-REPLAY_BUFFER = "replay_buffer.pkl"
+CHECKPOINT_PREV = "checkpoint.prev.zip"
+REPLAY_BUFFER = "replay_buffer.npz"
+REPLAY_BUFFER_PREV = "replay_buffer.prev.npz"
+#: SB3's pickle of the whole buffer, as runs wrote it before ``replay_buffer.npz``; still read on resume.
+LEGACY_REPLAY_BUFFER = "replay_buffer.pkl"
 EVALUATIONS_NPZ = "evaluations.npz"
 EVALUATIONS_CSV = "evaluations.csv"
 FINAL_EVALUATION = "final_evaluation.json"
+
+#: ``config.yml``'s ``status``: ``running`` from the start, ``interrupted`` after Ctrl-C,
+#: ``complete`` (written last) once the run reached its budget and saved its final model.
+STATUS = ("running", "interrupted", "complete")
 
 #: ``evaluations.npz`` keeps SB3's names for the two per-episode arrays; other arrays are metrics.
 _NPZ_NAMES = {"reward": "results", "length": "ep_lengths"}
@@ -76,6 +90,12 @@ _NPZ_STEPS = ("timesteps", "sb3_timesteps")
 def model_file(env_id: str) -> str:
     """The final model's file name, ``<env_id>.zip``."""
     return f"{env_id}.zip"
+
+
+def damaged_name(name: str) -> str:
+    """Where a damaged file is moved: ``checkpoint.zip`` -> ``checkpoint.damaged.zip``."""
+    stem, dot, suffix = name.partition(".")
+    return f"{stem}.damaged{dot}{suffix}"
 
 
 # -- writing -----------------------------------------------------------------------
@@ -89,7 +109,7 @@ def atomic_write(path: str | Path, write: Callable[[Path], Any]) -> None:
     ``.zip`` / ``.pkl`` to paths without it.
     """
     path = Path(path)
-    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
+    tmp = temporary_path(path)
     try:
         write(tmp)
         os.replace(tmp, path)
@@ -98,18 +118,17 @@ def atomic_write(path: str | Path, write: Callable[[Path], Any]) -> None:
             tmp.unlink()
 
 
-def save_checkpoint(model: Any, run_dir: str | Path, model_path: str | Path | None = None) -> None:
-    """Write ``checkpoint.zip`` and ``replay_buffer.pkl`` (and ``model_path`` if given) atomically.
+def temporary_path(path: Path) -> Path:
+    """The temporary file of this process for ``path`` (same folder, same suffix, a dot name)."""
+    return path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
 
-    The replay buffer is written first: a checkpoint is only ever newer than
-    the buffer beside it by the time between the two replaces, never older.
-    """
-    run_dir = Path(run_dir)
-    if getattr(model, "replay_buffer", None) is not None:
-        atomic_write(run_dir / REPLAY_BUFFER, model.save_replay_buffer)
-    atomic_write(run_dir / CHECKPOINT, model.save)
-    if model_path is not None:
-        atomic_write(model_path, model.save)
+
+def remove_temporaries(run_dir: str | Path) -> list[Path]:
+    """Delete temporary files a killed process left in a run folder (call it holding the run's lock)."""
+    leftovers = [p for p in Path(run_dir).glob(".*.tmp*") if p.is_file()]
+    for path in leftovers:
+        path.unlink(missing_ok=True)
+    return leftovers
 
 
 def write_config(run_dir: str | Path, config: dict[str, Any]) -> None:
@@ -189,15 +208,65 @@ def read_evaluations(run_dir: str | Path, up_to: int) -> tuple[list[int], list[d
     path = Path(run_dir) / EVALUATIONS_NPZ
     if not path.exists():
         return [], []
-    with np.load(path) as data:
-        metrics = _metric_names(data.files)
-        keep = np.flatnonzero(data["sb3_timesteps"] <= up_to)
-        steps = [int(data["sb3_timesteps"][i]) for i in keep]
-        evaluations = [
-            {**{name: data[key][i] for name, key in _NPZ_NAMES.items()}, **{m: data[m][i] for m in metrics}}
-            for i in keep
-        ]
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            metrics = _metric_names(data.files)
+            keep = np.flatnonzero(data["sb3_timesteps"] <= up_to)
+            steps = [int(data["sb3_timesteps"][i]) for i in keep]
+            evaluations = [
+                {**{n: data[key][i] for n, key in _NPZ_NAMES.items()}, **{m: data[m][i] for m in metrics}}
+                for i in keep
+            ]
+    except (KeyboardInterrupt, MemoryError):
+        raise
+    except Exception as exc:
+        raise DamagedFileError(path, _reason(exc), "delete it to redo the evaluations") from None
     return steps, evaluations
+
+
+def read_curve(run_dir: str | Path, metric: str) -> tuple[np.ndarray, np.ndarray]:
+    """Environment steps and the mean of ``metric`` over each evaluation's episodes.
+
+    :raises ZooError: no evaluations, a damaged file, or no such metric in it
+    """
+    path = Path(run_dir) / EVALUATIONS_NPZ
+    if not path.is_file():
+        raise ZooError(f"{run_dir} has no {EVALUATIONS_NPZ} yet")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            key = _NPZ_NAMES.get(metric, metric)
+            if key not in data.files:
+                known = [*_NPZ_NAMES, *_metric_names(data.files)]
+                raise ZooError(
+                    f"{run_dir}: no metric {metric!r} in {EVALUATIONS_NPZ}; metrics: {', '.join(known)}"
+                )
+            return data["timesteps"].astype(np.int64), np.nanmean(data[key], axis=1)
+    except (KeyboardInterrupt, MemoryError, ZooError):
+        raise
+    except Exception as exc:
+        raise DamagedFileError(path, _reason(exc), "move the run out of the log folder") from None
+
+
+def read_final_evaluation(run_dir: str | Path) -> dict[str, Any] | None:
+    """``final_evaluation.json`` of a run (``None`` when there is none).
+
+    :raises DamagedFileError: when it is not readable JSON
+    """
+    path = Path(run_dir) / FINAL_EVALUATION
+    if not path.is_file():
+        return None
+    try:
+        result = json.loads(path.read_text())
+        if not isinstance(result, dict):
+            raise ValueError("not a JSON object")
+        return result
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise DamagedFileError(path, _reason(exc), "run sb3-mqf evaluate on the run again") from None
+
+
+def _reason(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
 def _metric_names(files: Sequence[str]) -> list[str]:
@@ -218,7 +287,7 @@ def load_config(run_dir: str | Path) -> dict[str, Any]:
         )
     try:
         config = yaml.safe_load(path.read_text())
-    except yaml.YAMLError:
+    except (yaml.YAMLError, UnicodeDecodeError):
         config = None
     if not isinstance(config, dict) or not {"algo", "env", "hyperparams"} <= set(config):
         raise ZooError(f"{path} is not a sb3-mqf run config (needs algo, env and hyperparams)")
@@ -227,153 +296,55 @@ def load_config(run_dir: str | Path) -> dict[str, Any]:
     return config
 
 
-# -- finding runs ------------------------------------------------------------------
+# -- monitor files -----------------------------------------------------------------
+
+#: Columns a monitor row has after SB3's ``r``, ``l``, ``t``: the step counters when the episode ended.
+MONITOR_STEPS = ("timesteps", "sb3_timesteps")
+
+_MONITOR_RE = re.compile(r"^(\d+)\.monitor\.csv$")
 
 
-def _run_pattern(env_id: str) -> re.Pattern[str]:
-    return re.compile(rf"^{re.escape(env_id)}_(\d+)$")
+def monitor_file(copy: int) -> str:
+    """The monitor file of env copy ``copy``, ``<copy>.monitor.csv``."""
+    return f"{copy}.monitor.csv"
 
 
-def numbered_runs(log_folder: str | Path, algo: str, env_id: str) -> list[tuple[int, Path]]:
-    """``(n, folder)`` of every ``<log_folder>/<algo>/<env_id>_<n>``, by ``n``."""
-    root = Path(log_folder) / algo
-    pattern = _run_pattern(env_id)
-    found = ((m, p) for p in (root.iterdir() if root.is_dir() else []) if (m := pattern.match(p.name)))
-    return sorted((int(m.group(1)), p) for m, p in found)
+def trim_monitors(run_dir: str | Path, up_to: int) -> dict[int, tuple[float, list[str]]]:
+    """Drop the monitor rows of episodes that ended after SB3 timestep ``up_to``.
 
+    A resumed run continues from its checkpoint; episodes a killed run logged
+    after it are played again, so their rows go (as evaluations after the
+    checkpoint do). Rows are matched by their ``sb3_timesteps`` column; files
+    written before it existed are kept as they are, except a half-written
+    last line.
 
-def allocate_run_dirs(log_folder: str | Path, algo: str, env_id: str, count: int) -> list[Path]:
-    """Create ``count`` new run folders ``<log_folder>/<algo>/<env_id>_<n>`` with rl-zoo's numbering.
-
-    Folders are created here, in the parent process, with ``exist_ok=False``,
-    so parallel jobs (or two ``train`` commands) never share one.
+    :return: per env copy, the time ``t`` of its last kept row (0 if none) and the file's columns
     """
-    root = Path(log_folder) / algo
-    root.mkdir(parents=True, exist_ok=True)
-    runs: list[Path] = []
-    while len(runs) < count:
-        used = numbered_runs(log_folder, algo, env_id)
-        candidate = root / f"{env_id}_{used[-1][0] + 1 if used else 1}"
-        try:
-            candidate.mkdir()
-        except FileExistsError:
+    out: dict[int, tuple[float, list[str]]] = {}
+    for path in sorted(Path(run_dir).iterdir()):
+        match = _MONITOR_RE.match(path.name)
+        if match is None or not path.is_file():
             continue
-        runs.append(candidate)
-    return runs
-
-
-def find_run(log_folder: str | Path, algo: str, env_id: str, exp_id: int = 0) -> Path:
-    """rl-zoo's ``-f logs --algo A --env E --exp-id N``: the run folder (``exp_id`` 0: the latest).
-
-    :raises ZooError: no such run (the message lists the runs there are)
-    """
-    runs = numbered_runs(log_folder, algo, env_id)
-    root = Path(log_folder) / algo
-    if not runs:
-        raise ZooError(f"no runs of {algo} on {env_id} under {root}")
-    if exp_id == 0:
-        return runs[-1][1]
-    for number, path in runs:
-        if number == exp_id:
-            return path
-    raise ZooError(f"no run {env_id}_{exp_id} under {root}; runs: {', '.join(p.name for _, p in runs)}")
-
-
-def latest_run_of_each_seed(
-    log_folder: str | Path, algo: str, env_id: str, seeds: Sequence[int]
-) -> list[Path]:
-    """The latest run of ``algo`` on ``env_id`` with each of ``seeds`` (in that order).
-
-    :raises ZooError: naming the seeds that have no run
-    """
-    found: dict[int, Path] = {}
-    for _, path in numbered_runs(log_folder, algo, env_id):
-        if (path / CONFIG).is_file():
-            found[int(load_config(path)["seed"])] = path  # later runs overwrite earlier ones
-    missing = [s for s in seeds if s not in found]
-    if missing:
-        root = Path(log_folder) / algo
-        raise ZooError(f"no run of {algo} on {env_id} with seed(s) {missing} under {root}")
-    return [found[s] for s in seeds]
-
-
-@dataclass
-class Run:
-    """One run folder and its config, as ``plot`` and ``report`` read it."""
-
-    path: Path
-    config: dict[str, Any]
-
-    @property
-    def label(self) -> str:
-        """The method that ran (``MQF``, ``MADDPG-Team``, ...), from the config."""
-        return method_label(self.config["algo"], self.config.get("hyperparams", {}))
-
-    @property
-    def env(self) -> str:
-        return str(self.config["env"])
-
-    @property
-    def budget(self) -> int | None:
-        """Training budget in environment steps (``None`` when the config does not say)."""
-        steps = self.config.get("timesteps", {}).get("env_steps", {}).get("n_timesteps")
-        return None if steps is None else int(steps)
-
-    def curve(self, metric: str) -> tuple[np.ndarray, np.ndarray]:
-        """Environment steps and the mean of ``metric`` over each evaluation's episodes.
-
-        :raises ZooError: no evaluations, or no such metric in them
-        """
-        path = self.path / EVALUATIONS_NPZ
-        if not path.is_file():
-            raise ZooError(f"{self.path} has no {EVALUATIONS_NPZ} yet")
-        with np.load(path) as data:
-            key = _NPZ_NAMES.get(metric, metric)
-            if key not in data.files:
-                known = [*_NPZ_NAMES, *_metric_names(data.files)]
-                raise ZooError(
-                    f"{self.path}: no metric {metric!r} in {EVALUATIONS_NPZ}; metrics: {', '.join(known)}"
-                )
-            return data["timesteps"].astype(np.int64), np.nanmean(data[key], axis=1)
-
-    def final(self, metric: str) -> float | None:
-        """The run's final value of ``metric``: ``final_evaluation.json`` if ``evaluate`` wrote one,
-        else the last training-time evaluation; ``None`` when the run has neither or lacks the metric."""
-        final = self.path / FINAL_EVALUATION
-        if final.is_file():
-            value = json.loads(final.read_text()).get("metrics", {}).get(metric, {}).get("mean")
-            return None if value is None or math.isnan(value) else float(value)
-        try:
-            _, values = self.curve(metric)
-        except ZooError:
-            return None
-        return float(values[-1]) if len(values) else None
-
-
-def find_runs(log_folder: str | Path, env_id: str | None = None) -> list[Run]:
-    """Every run at any depth under ``log_folder`` (of ``env_id`` when given), sorted by path.
-
-    :raises ZooError: when ``log_folder`` is not a folder
-    """
-    root = Path(log_folder)
-    if not root.is_dir():
-        raise ZooError(f"log folder {root} does not exist")
-    runs = [Run(path.parent, load_config(path.parent)) for path in sorted(root.rglob(CONFIG))]
-    return [run for run in runs if env_id is None or run.env == env_id]
-
-
-def check_one_budget(runs: Sequence[Run]) -> None:
-    """Refuse to pool runs of one method and env trained for different budgets into one mean.
-
-    :raises ZooError: naming the method, env, budgets and folders
-    """
-    groups: dict[tuple[str, str], dict[int | None, Path]] = {}
-    for run in runs:
-        groups.setdefault((run.label, run.env), {}).setdefault(run.budget, run.path)
-    for (label, env), budgets in groups.items():
-        if len(budgets) > 1:
-            found = ", ".join(f"{steps} steps ({path})" for steps, path in budgets.items())
-            raise ZooError(
-                f"{label} on {env} has runs of different budgets: {found}; "
-                "keep each budget in its own log folder and pass that folder with -f"
-            )
+        lines = path.read_text().splitlines(keepends=True)
+        if len(lines) < 2 or not lines[0].startswith("#"):
+            continue
+        columns = next(csv.reader([lines[1]]))
+        steps = columns.index("sb3_timesteps") if "sb3_timesteps" in columns else None
+        kept: list[str] = []
+        last_t = 0.0
+        for line in lines[2:]:
+            row = next(csv.reader([line]), [])
+            try:
+                if len(row) != len(columns) or not line.endswith("\n"):
+                    raise ValueError("half-written row")
+                if steps is not None and float(row[steps]) > up_to:
+                    continue
+                last_t = float(row[columns.index("t")])
+            except ValueError:
+                continue
+            kept.append(line)
+        if len(kept) != len(lines) - 2:
+            text = "".join(lines[:2] + kept)
+            atomic_write(path, lambda tmp, text=text: tmp.write_text(text))
+        out[int(match.group(1))] = (last_t, columns)
+    return out

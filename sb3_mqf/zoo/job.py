@@ -1,0 +1,278 @@
+"""One training job: a run folder trained to its budget, or continued from its checkpoint.
+
+:func:`run_job` holds the run's lock (:mod:`sb3_mqf.zoo.locks`) throughout.
+``config.yml``'s ``status`` says ``running`` while the job trains,
+``interrupted`` after Ctrl-C (which saves the model, a checkpoint and the
+replay buffer first) and ``complete`` once the run reached its budget,
+written after everything else. A resumed job starts from the latest good
+checkpoint (:mod:`sb3_mqf.zoo.checkpoints`) and drops the monitor rows and
+evaluations logged after it. A new run that fails with a user error before
+its first checkpoint removes its folder.
+"""
+
+from __future__ import annotations
+
+import platform
+import shutil
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from sb3_mqf.zoo.algos import get_algo, method_label
+from sb3_mqf.zoo.build import build_model, make_envs, memory_error
+from sb3_mqf.zoo.checkpoints import discard_replay_buffers, load_for_resume, save_checkpoint
+from sb3_mqf.zoo.errors import ZooError
+from sb3_mqf.zoo.hyperparams import to_sb3_timesteps
+from sb3_mqf.zoo.locks import RunLock
+from sb3_mqf.zoo.run_folder import (
+    CHECKPOINT,
+    load_config,
+    model_file,
+    remove_temporaries,
+    trim_monitors,
+    write_config,
+)
+
+__all__ = ["INTERRUPTED", "TrainJob", "run_job", "tensorboard_folder"]
+
+#: Exit status of a run stopped by Ctrl-C (the shell's convention for SIGINT).
+INTERRUPTED = 130
+
+
+@dataclass
+class TrainJob:
+    """Everything one training process needs (picklable, for ``--n-jobs``).
+
+    :param algo: registered algorithm name
+    :param env_id: env id
+    :param seed: the run's seed
+    :param run_dir: the run folder (created by :func:`~sb3_mqf.zoo.runs.allocate_run_dirs`)
+    :param hyperparams: the merged entry, environment-step units
+    :param conf_file: the YAML file the entry came from
+    :param eval_freq: evaluation period in environment steps (<= 0: final evaluation only)
+    :param eval_episodes: episodes per evaluation
+    :param save_freq: checkpoint period in environment steps (``None``: on Ctrl-C and at the end only)
+    :param tensorboard_log: SB3's ``tensorboard_log`` folder (``None``: off), see :func:`tensorboard_folder`
+    :param device: torch device
+    :param progress: show SB3's progress bar
+    :param verbose: SB3 verbosity (1 also prints each evaluation)
+    :param log_interval: episodes between SB3's rollout logs (-1: the algorithm's default)
+    :param save_replay_buffer: keep the replay buffer after a completed run
+    :param n_threads: torch threads of this process (``None``: torch's default)
+    :param command: the command line, for the config
+    :param callbacks: extra SB3 callbacks (in-process runs only; tests use it to interrupt a run)
+    """
+
+    algo: str
+    env_id: str
+    seed: int
+    run_dir: str
+    hyperparams: dict[str, Any]
+    conf_file: str
+    eval_freq: int = 10_000
+    eval_episodes: int = 10
+    save_freq: int | None = None
+    tensorboard_log: str | None = None
+    device: str = "auto"
+    progress: bool = False
+    verbose: int = 1
+    log_interval: int = -1
+    save_replay_buffer: bool = False
+    n_threads: int | None = None
+    command: str = ""
+    callbacks: list[Any] = field(default_factory=list)
+
+
+def tensorboard_folder(flag: str | None, run_dir: Path, env_id: str) -> str | None:
+    """SB3's ``tensorboard_log`` for ``-tb``: off (``None``), ``<run_dir>/tb`` (bare ``-tb``) or ``<DIR>/<env_id>``.
+
+    ``-tb DIR`` keeps rl-zoo's layout (``DIR/<env_id>/<algo>_<n>/``), bare
+    ``-tb`` keeps the events inside the run folder.
+    """
+    if flag is None:
+        return None
+    return str(run_dir / "tb") if flag == "" else str(Path(flag) / env_id)
+
+
+def _versions() -> dict[str, str]:
+    import stable_baselines3
+    import torch
+
+    import sb3_mqf
+
+    return {
+        "sb3_mqf": sb3_mqf.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "torch": str(torch.__version__),
+        "python": platform.python_version(),
+    }
+
+
+def _counts(job: TrainJob, indices_per_copy: int) -> dict[str, dict[str, int | None]]:
+    """The job's counts in both units (see :func:`~sb3_mqf.zoo.hyperparams.to_sb3_timesteps`)."""
+    hp = job.hyperparams
+    env_steps: dict[str, int | None] = {
+        "n_timesteps": int(hp["n_timesteps"]),
+        "learning_starts": hp.get("learning_starts"),
+        "buffer_size": hp.get("buffer_size"),
+        "eval_freq": job.eval_freq,
+        "save_freq": job.save_freq,
+    }
+    return {"env_steps": env_steps, "sb3_timesteps": to_sb3_timesteps(env_steps, indices_per_copy)}
+
+
+def _new_config(job: TrainJob, venv: Any, per_copy: int, counts: dict[str, Any]) -> dict[str, Any]:
+    return {
+        "algo": job.algo,
+        "label": method_label(job.algo, job.hyperparams),
+        "env": job.env_id,
+        "seed": job.seed,
+        "run": Path(job.run_dir).name.rsplit("_", 1)[-1],
+        "layout": getattr(venv, "layout", "single"),
+        "n_agents": int(getattr(venv, "n_agents", 1)),
+        "indices_per_copy": per_copy,
+        "conf_file": str(job.conf_file),
+        "hyperparams": job.hyperparams,
+        "timesteps": counts,
+        "eval_episodes": job.eval_episodes,
+        "device": job.device,
+        "tensorboard_log": job.tensorboard_log,
+        "command": job.command,
+        "versions": _versions(),
+    }
+
+
+def run_job(job: TrainJob, resume: bool = False) -> int:
+    """Train one run to its ``n_timesteps`` (or continue it with ``resume``); 0, or 130 if interrupted.
+
+    Holds the run's lock throughout. Ctrl-C (``KeyboardInterrupt``) saves the
+    model, a checkpoint and the replay buffer before returning, so ``--resume``
+    can continue from there. A new run that fails with a :class:`ZooError`
+    before its first checkpoint removes its folder.
+
+    :raises ZooError: the run is locked by another process, a damaged checkpoint, out of memory, ...
+    """
+    run_dir = Path(job.run_dir)
+    try:
+        with RunLock(run_dir):
+            return _run_locked(job, resume)
+    except ZooError:
+        if not resume and not (run_dir / CHECKPOINT).exists():
+            shutil.rmtree(run_dir, ignore_errors=True)
+        raise
+
+
+def _run_locked(job: TrainJob, resume: bool) -> int:
+    import torch
+
+    if job.n_threads is not None:
+        torch.set_num_threads(job.n_threads)
+    run_dir = Path(job.run_dir)
+    cls = get_algo(job.algo).load_class()
+    if resume:
+        remove_temporaries(run_dir)  # of a killed process: nobody else writes here while we hold the lock
+        # A resumed run reseeds its envs with seed + steps done, so it does not replay its first episodes.
+        model, venv, eval_env = load_for_resume(
+            cls,
+            run_dir,
+            lambda steps: make_envs(job.algo, job.env_id, job.hyperparams, job.seed + steps),
+            device=job.device,
+            tensorboard_log=job.tensorboard_log,
+        )
+    else:
+        venv, eval_env = make_envs(job.algo, job.env_id, job.hyperparams, job.seed)
+    try:
+        if not resume:
+            model = build_model(
+                job.algo, job.hyperparams, venv, job.seed, job.device, job.tensorboard_log, job.verbose
+            )
+        return _train(job, resume, model, venv, eval_env)
+    finally:
+        venv.close()
+        eval_env.close()
+
+
+def _train(job: TrainJob, resume: bool, model: Any, venv: Any, eval_env: Any) -> int:
+    from sb3_mqf.common.utils import indices_per_copy
+    from sb3_mqf.zoo.callbacks import AtomicCheckpointCallback, GreedyEvalCallback, MonitorCallback
+
+    run_dir = Path(job.run_dir)
+    per_copy = indices_per_copy(venv)
+    counts = _counts(job, per_copy)
+    sb3 = counts["sb3_timesteps"]
+    done = int(model.num_timesteps) // per_copy
+    model_path = run_dir / model_file(job.env_id)
+    if resume:
+        config = load_config(run_dir)
+        budget = int(job.hyperparams["n_timesteps"])
+        if budget < done:
+            raise ZooError(
+                f"-n {budget} is below the {done} env steps {run_dir} has trained; pass -n >= {done} "
+                "(or leave -n out)"
+            )
+        if int(sb3["n_timesteps"]) <= int(model.num_timesteps):  # type: ignore[arg-type]
+            if config.get("status") != "complete":  # stopped between its last checkpoint and the end
+                _finish(job, model, run_dir, model_path, config)
+            print(f"{run_dir}: already at {done} env steps, nothing to do")
+            return 0
+        config["hyperparams"]["n_timesteps"] = budget
+        config["timesteps"] = counts
+        config.setdefault("resumed", []).append({"from_env_steps": done, "command": job.command})
+    else:
+        config = _new_config(job, venv, per_copy, counts)
+    config["status"] = "running"
+    write_config(run_dir, config)
+
+    remaining = int(sb3["n_timesteps"]) - int(model.num_timesteps)  # type: ignore[arg-type]
+    # Episodes logged after the checkpoint (by a killed run) are played again: drop their rows.
+    monitor = MonitorCallback(run_dir, job.env_id, resumed=trim_monitors(run_dir, model.num_timesteps))
+    callbacks: list[Any] = [
+        monitor,
+        GreedyEvalCallback(
+            eval_env, run_dir, int(sb3["eval_freq"] or 0), job.eval_episodes, verbose=job.verbose
+        ),
+        *job.callbacks,
+    ]
+    if sb3["save_freq"]:
+        callbacks.append(AtomicCheckpointCallback(run_dir, int(sb3["save_freq"])))
+    learn_kwargs: dict[str, Any] = {"tb_log_name": job.algo}
+    if job.log_interval > 0:
+        learn_kwargs["log_interval"] = job.log_interval
+    try:
+        model.learn(
+            remaining,
+            callback=callbacks,
+            reset_num_timesteps=not resume,
+            progress_bar=job.progress,
+            **learn_kwargs,
+        )
+    except KeyboardInterrupt:
+        save_checkpoint(model, run_dir, model_path)
+        config["status"] = "interrupted"
+        write_config(run_dir, config)
+        print(
+            f"\ninterrupted at {model.num_timesteps // per_copy} env steps: model saved to {model_path}; "
+            f"continue with: sb3-mqf train --resume {run_dir}",
+            file=sys.stderr,
+        )
+        return INTERRUPTED
+    except (RuntimeError, MemoryError) as exc:
+        error = memory_error(exc, job.hyperparams, "training")
+        if error is None:
+            raise
+        raise error from None
+    finally:
+        monitor.close()
+    _finish(job, model, run_dir, model_path, config)
+    print(f"{run_dir}: trained {model.num_timesteps // per_copy} env steps; model saved to {model_path}")
+    return 0
+
+
+def _finish(job: TrainJob, model: Any, run_dir: Path, model_path: Path, config: dict[str, Any]) -> None:
+    """Save the final model and checkpoint, drop the replay buffers, and mark the run complete (last)."""
+    save_checkpoint(model, run_dir, model_path, replay_buffer=job.save_replay_buffer)
+    if not job.save_replay_buffer:
+        discard_replay_buffers(run_dir)
+    config["status"] = "complete"
+    write_config(run_dir, config)

@@ -1,0 +1,254 @@
+"""Finding run folders: numbering new ones, the latest of a method, every run under a folder.
+
+A run is complete when its ``config.yml`` says ``status: complete``, which
+``train`` writes last, after the final model. Runs written before the field
+existed have no ``status`` at all; such a run counts as complete when its last
+evaluation reached its budget (``evaluations.npz``'s last ``sb3_timesteps`` is
+at least the config's ``n_timesteps`` in SB3 timesteps), which every
+uninterrupted run did. :func:`split_unfinished` is how ``plot`` and ``report``
+leave the others out.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sb3_mqf.zoo.algos import method_label
+from sb3_mqf.zoo.errors import ZooError
+from sb3_mqf.zoo.locks import lock_holder
+from sb3_mqf.zoo.run_folder import CONFIG, load_config, read_curve, read_evaluations, read_final_evaluation
+
+__all__ = [
+    "Run",
+    "allocate_run_dirs",
+    "check_one_budget",
+    "find_run",
+    "find_runs",
+    "latest_run_of_each_seed",
+    "numbered_runs",
+    "run_status",
+    "split_unfinished",
+]
+
+
+def _run_pattern(env_id: str) -> re.Pattern[str]:
+    return re.compile(rf"^{re.escape(env_id)}_(\d+)$")
+
+
+def numbered_runs(log_folder: str | Path, algo: str, env_id: str) -> list[tuple[int, Path]]:
+    """``(n, folder)`` of every ``<log_folder>/<algo>/<env_id>_<n>``, by ``n``."""
+    root = Path(log_folder) / algo
+    pattern = _run_pattern(env_id)
+    found = ((m, p) for p in (root.iterdir() if root.is_dir() else []) if (m := pattern.match(p.name)))
+    return sorted((int(m.group(1)), p) for m, p in found)
+
+
+def allocate_run_dirs(log_folder: str | Path, algo: str, env_id: str, count: int) -> list[Path]:
+    """Create ``count`` new run folders ``<log_folder>/<algo>/<env_id>_<n>`` with rl-zoo's numbering.
+
+    Folders are created here, in the parent process, with ``exist_ok=False``,
+    so parallel jobs (or two ``train`` commands) never share one.
+
+    :raises ZooError: when ``log_folder`` is a file or cannot be written
+    """
+    root = Path(log_folder) / algo
+    for folder in (Path(log_folder), *Path(log_folder).parents):
+        if folder.exists() and not folder.is_dir():
+            raise ZooError(f"-f/--log-folder {log_folder}: {folder} is a file, not a folder; pass a folder")
+    runs: list[Path] = []
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        while len(runs) < count:
+            used = numbered_runs(log_folder, algo, env_id)
+            candidate = root / f"{env_id}_{used[-1][0] + 1 if used else 1}"
+            try:
+                candidate.mkdir()
+            except FileExistsError:
+                continue
+            runs.append(candidate)
+    except OSError as exc:
+        for run in runs:
+            run.rmdir()
+        raise ZooError(
+            f"-f/--log-folder {log_folder}: cannot create {exc.filename or root} ({exc.strerror}); "
+            "pass a folder you can write to"
+        ) from None
+    return runs
+
+
+def find_run(log_folder: str | Path, algo: str, env_id: str, exp_id: int = 0) -> Path:
+    """rl-zoo's ``-f logs --algo A --env E --exp-id N``: the run folder (``exp_id`` 0: the latest).
+
+    :raises ZooError: no such run (the message lists the runs there are)
+    """
+    runs = numbered_runs(log_folder, algo, env_id)
+    root = Path(log_folder) / algo
+    if not runs:
+        raise ZooError(f"no runs of {algo} on {env_id} under {root}")
+    if exp_id == 0:
+        return runs[-1][1]
+    for number, path in runs:
+        if number == exp_id:
+            return path
+    raise ZooError(f"no run {env_id}_{exp_id} under {root}; runs: {', '.join(p.name for _, p in runs)}")
+
+
+def latest_run_of_each_seed(
+    log_folder: str | Path, algo: str, env_id: str, seeds: Sequence[int]
+) -> list[Path]:
+    """The latest run of ``algo`` on ``env_id`` with each of ``seeds`` (in that order).
+
+    :raises ZooError: naming the seeds that have no run
+    """
+    found: dict[int, Path] = {}
+    for _, path in numbered_runs(log_folder, algo, env_id):
+        if (path / CONFIG).is_file():
+            found[int(load_config(path)["seed"])] = path  # later runs overwrite earlier ones
+    missing = [s for s in seeds if s not in found]
+    if missing:
+        root = Path(log_folder) / algo
+        raise ZooError(f"no run of {algo} on {env_id} with seed(s) {missing} under {root}")
+    return [found[s] for s in seeds]
+
+
+@dataclass
+class Run:
+    """One run folder and its config, as ``plot`` and ``report`` read it."""
+
+    path: Path
+    config: dict[str, Any]
+
+    @property
+    def label(self) -> str:
+        """The method that ran (``MQF``, ``MADDPG-Team``, ...), from the config."""
+        return method_label(self.config["algo"], self.config.get("hyperparams", {}))
+
+    @property
+    def env(self) -> str:
+        return str(self.config["env"])
+
+    @property
+    def budget(self) -> int | None:
+        """Training budget in environment steps (``None`` when the config does not say)."""
+        steps = self.config.get("timesteps", {}).get("env_steps", {}).get("n_timesteps")
+        return None if steps is None else int(steps)
+
+    @cached_property
+    def status(self) -> str:
+        """``complete``, or why the run is not (see :func:`run_status`)."""
+        return run_status(self.path, self.config)
+
+    @property
+    def complete(self) -> bool:
+        return self.status == "complete"
+
+    def curve(self, metric: str) -> tuple[np.ndarray, np.ndarray]:
+        """Environment steps and the mean of ``metric`` over each evaluation's episodes.
+
+        :raises ZooError: no evaluations, a damaged file, or no such metric in it
+        """
+        return read_curve(self.path, metric)
+
+    def final(self, metric: str) -> float | None:
+        """The run's final value of ``metric``: ``final_evaluation.json`` if ``evaluate`` wrote one,
+        else the last training-time evaluation; ``None`` when the run has neither or lacks the metric."""
+        final = read_final_evaluation(self.path)
+        if final is not None:
+            value = final.get("metrics", {}).get(metric, {}).get("mean")
+            return None if value is None or math.isnan(value) else float(value)
+        try:
+            _, values = self.curve(metric)
+        except ZooError:
+            return None
+        return float(values[-1]) if len(values) else None
+
+
+def run_status(run_dir: str | Path, config: dict[str, Any]) -> str:
+    """``"complete"``, or a few words on why the run is not.
+
+    ``config["status"]`` decides; a config without the field (written before
+    it existed) is complete when its last evaluation reached its budget.
+    """
+    status = config.get("status")
+    if status == "complete":
+        return "complete"
+    if status == "interrupted":
+        return "interrupted"
+    if status == "running":
+        pid = lock_holder(run_dir)
+        return f"still training (process {pid})" if pid is not None else "stopped while training"
+    if status is not None:
+        return f"status {status!r}"
+    steps = config.get("timesteps", {})
+    budget = steps.get("sb3_timesteps", {}).get("n_timesteps")
+    per_copy = int(config.get("indices_per_copy", 1))
+    if budget is None and steps.get("env_steps", {}).get("n_timesteps") is not None:
+        budget = int(steps["env_steps"]["n_timesteps"]) * per_copy
+    try:
+        evaluated, _ = read_evaluations(run_dir, up_to=2**62)
+    except ZooError:
+        evaluated = []
+    if budget is not None and evaluated and evaluated[-1] >= int(budget):
+        return "complete"
+    reached = evaluated[-1] // per_copy if evaluated else 0
+    total = "?" if budget is None else int(budget) // per_copy
+    return f"no completion mark, evaluated up to {reached} of {total} env steps"
+
+
+def split_unfinished(runs: Sequence[Run], include: bool, command: str) -> list[Run]:
+    """The runs ``plot`` / ``report`` use: the complete ones, or all with ``include``.
+
+    Prints one line to stderr naming the unfinished runs (left out, or kept).
+    """
+    unfinished = [(run, status) for run in runs if (status := run.status) != "complete"]
+    if unfinished:
+        names = ", ".join(f"{run.path} ({status})" for run, status in unfinished)
+        n = len(unfinished)
+        what = f"{n} unfinished run{'s' if n > 1 else ''}"
+        if include:
+            print(f"sb3-mqf {command}: including {what}, marked *: {names}", file=sys.stderr)
+        else:
+            them = "them" if n > 1 else "it"
+            print(
+                f"sb3-mqf {command}: leaving out {what} (--include-unfinished keeps {them}): {names}",
+                file=sys.stderr,
+            )
+    return list(runs) if include else [run for run in runs if run.complete]
+
+
+def find_runs(log_folder: str | Path, env_id: str | None = None) -> list[Run]:
+    """Every run at any depth under ``log_folder`` (of ``env_id`` when given), sorted by path.
+
+    :raises ZooError: when ``log_folder`` is not a folder
+    """
+    root = Path(log_folder)
+    if not root.is_dir():
+        raise ZooError(f"log folder {root} does not exist")
+    runs = [Run(path.parent, load_config(path.parent)) for path in sorted(root.rglob(CONFIG))]
+    return [run for run in runs if env_id is None or run.env == env_id]
+
+
+def check_one_budget(runs: Sequence[Run]) -> None:
+    """Refuse to pool runs of one method and env trained for different budgets into one mean.
+
+    :raises ZooError: naming the method, env, budgets and folders
+    """
+    groups: dict[tuple[str, str], dict[int | None, Path]] = {}
+    for run in runs:
+        groups.setdefault((run.label, run.env), {}).setdefault(run.budget, run.path)
+    for (label, env), budgets in groups.items():
+        if len(budgets) > 1:
+            found = ", ".join(f"{steps} steps ({path})" for steps, path in budgets.items())
+            raise ZooError(
+                f"{label} on {env} has runs of different budgets: {found}; "
+                "keep each budget in its own log folder and pass that folder with -f"
+            )

@@ -1,0 +1,369 @@
+"""Faults and bad input of the pipeline: kills, damaged files, concurrent runs, values that cannot run.
+
+Every failure is a CLI call that must end in exit status 2 with one line on
+stderr naming the file or value (and what to do), and must leave nothing
+behind where nothing should be written.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from stable_baselines3.common.callbacks import BaseCallback
+from test_zoo import ENV, ROOT
+from test_zoo import TINY as ZOO_TINY
+from test_zoo import TRAIN as ZOO_TRAIN
+
+from sb3_mqf.zoo.cli import main
+from sb3_mqf.zoo.replay_buffer import load_replay_buffer, save_replay_buffer, storage_arrays
+
+#: test_zoo's tiny MQF, with the YAML's buffer_size (500 000 env steps: 500 000 rows of 2 agents).
+TINY = [*ZOO_TINY, "buffer_size:500000"]
+TRAIN = [*ZOO_TRAIN, "--eval-freq", "50", "--eval-episodes", "1"]
+RUN = Path("logs/mqf") / f"{ENV}_1"
+
+
+def _fails(argv: list[str], capsys: pytest.CaptureFixture[str], *fragments: str) -> str:
+    """Run the CLI; assert exit status 2 and one line on stderr holding every fragment."""
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    for fragment in fragments:
+        assert fragment in err, err
+    return err
+
+
+def _buffer_state(model) -> dict:
+    rb = model.replay_buffer
+    return {"pos": rb.pos, "full": rb.full, **{k: a.copy() for k, a in storage_arrays(rb).items()}}
+
+
+def _same_buffer(a: dict, b: dict) -> bool:
+    return a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+
+
+class _InterruptAt(BaseCallback):
+    """Ctrl-C once SB3 has counted ``at`` timesteps, keeping a copy of the replay buffer it saves."""
+
+    def __init__(self, at: int):
+        super().__init__()
+        self.at = at
+        self.buffer: dict = {}
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self.at:
+            self.buffer = _buffer_state(self.model)
+            raise KeyboardInterrupt
+        return True
+
+
+@pytest.fixture(scope="module")
+def interrupted(tmp_path_factory):
+    """A run of 150 env steps stopped by Ctrl-C at 100, checkpoints at 50 (previous) and 100 (latest)."""
+    logs = tmp_path_factory.mktemp("interrupted") / "logs"
+    stop = _InterruptAt(200)  # SB3 timesteps: 100 env steps of 2 agents
+    argv = [*TRAIN, "-n", "150", "--save-freq", "50", "--seed", "3", "-f", str(logs), "--hyperparams", *TINY]
+    assert main(argv, callbacks=[stop]) == 130
+    return logs / "mqf" / f"{ENV}_1", stop.buffer
+
+
+@pytest.fixture
+def run(interrupted, tmp_path, monkeypatch):
+    """A copy of the interrupted run at ``logs/mqf/<env>_1`` in a fresh working folder."""
+    monkeypatch.chdir(tmp_path)
+    shutil.copytree(interrupted[0], RUN)
+    return RUN
+
+
+def _config(run_dir: Path) -> dict:
+    return yaml.safe_load((run_dir / "config.yml").read_text())
+
+
+def _monitor(run_dir: Path) -> list[dict[str, float]]:
+    lines = (run_dir / "0.monitor.csv").read_text().splitlines()
+    columns = lines[1].split(",")
+    return [dict(zip(columns, map(float, line.split(",")), strict=True)) for line in lines[2:]]
+
+
+def _evaluated(run_dir: Path) -> list[int]:
+    with np.load(run_dir / "evaluations.npz") as data:
+        return data["timesteps"].tolist()
+
+
+# -- 1. unfinished runs --------------------------------------------------------------
+
+
+def test_unfinished_runs_are_left_out_of_report_and_plot(run, capsys):
+    assert _config(run)["status"] == "interrupted" and not (run / "train.lock").exists()
+    done = run.with_name(f"{ENV}_2")
+    shutil.copytree(run, done)
+    assert main(["train", "--resume", str(done), "--verbose", "0"]) == 0
+    assert _config(done)["status"] == "complete" and _evaluated(done) == [50, 100, 150]
+    capsys.readouterr()
+
+    assert main(["report"]) == 0
+    out, err = capsys.readouterr()
+    assert err.strip() == (
+        f"sb3-mqf report: leaving out 1 unfinished run (--include-unfinished keeps it): {run} (interrupted)"
+    )
+    assert "| MQF | " in out and "(n=1)" in out and "(n=2)" not in out
+    assert main(["report", "--include-unfinished"]) == 0
+    out, err = capsys.readouterr()
+    assert "| MQF* | " in out and "(n=2)" in out and "including 1 unfinished run" in err
+    assert main(["plot", "--env", ENV, "-o", "p.png"]) == 0
+    assert "wrote p.png (1 runs)" in capsys.readouterr().out
+    assert main(["plot", "--env", ENV, "-o", "p.png", "--include-unfinished"]) == 0
+    assert "(2 runs)" in capsys.readouterr().out
+
+    # Runs written before the status field: complete when the last evaluation reached the budget.
+    for path in (run, done):
+        config = _config(path)
+        del config["status"]
+        (path / "config.yml").write_text(yaml.safe_dump(config))
+    assert main(["report"]) == 0
+    out, err = capsys.readouterr()
+    assert "(n=1)" in out and f"{run} (no completion mark, evaluated up to 100 of 150 env steps)" in err
+    assert str(done) not in err
+
+
+def test_committed_results_count_as_complete(capsys):
+    """The committed study predates the status field; every run of it reached its budget."""
+    assert main(["report", "-f", str(ROOT / "docs/results"), "--paper"]) == 0
+    out, err = capsys.readouterr()
+    assert err == "" and out == (ROOT / "docs/results/report.md").read_text()
+
+
+# -- 2. damaged files ------------------------------------------------------------------
+
+
+def _truncate(path: Path) -> None:
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+
+
+def _scramble(path: Path) -> None:
+    data = bytearray(path.read_bytes())
+    data[len(data) // 3 : len(data) // 3 + 64] = b"\xff" * 64
+    path.write_bytes(bytes(data))
+
+
+def test_truncated_model_is_one_line(run, capsys):
+    _truncate(run / f"{ENV}.zip")
+    _fails(
+        ["evaluate", str(run), "-n", "1"], capsys, f"{run / ENV}.zip is damaged", "evaluate its checkpoint"
+    )
+    assert not (run / "final_evaluation.json").exists()
+
+
+def test_damaged_checkpoint_falls_back_to_the_previous_one(run, capsys):
+    _scramble(run / "checkpoint.zip")
+    assert main(["train", "--resume", str(run), "--verbose", "0"]) == 0
+    err = capsys.readouterr().err
+    assert "damaged checkpoint.zip" in err and "resuming from the previous checkpoint" in err
+    assert (run / "checkpoint.damaged.zip").is_file() and not (run / "train.lock").exists()
+    config = _config(run)
+    assert config["resumed"][0]["from_env_steps"] == 50 and config["status"] == "complete"
+    assert _evaluated(run) == [50, 100, 150]
+    assert [row["timesteps"] for row in _monitor(run)] == [50, 100, 150]  # rows of 50..100 redone once
+
+
+@pytest.mark.parametrize(
+    ("damage", "fragments"),
+    [
+        ("checkpoint.zip", ["checkpoint.zip is damaged", "no earlier checkpoint to fall back on"]),
+        ("replay_buffer.npz", ["replay_buffer.npz is damaged", "delete it to resume with an empty replay"]),
+        ("replay_buffer.pkl", ["replay_buffer.pkl is damaged", "delete it to resume with an empty replay"]),
+    ],
+)
+def test_damaged_checkpoint_without_a_previous_one_is_one_line(run, capsys, damage, fragments):
+    for name in ("checkpoint.prev.zip", "replay_buffer.prev.npz"):
+        (run / name).unlink()
+    if damage == "replay_buffer.pkl":  # a run written before replay_buffer.npz: SB3's pickle
+        (run / "replay_buffer.npz").unlink()
+        (run / damage).write_bytes(b"\x80\x04\x95\x00\x01\x00\x00")
+    else:
+        _truncate(run / damage)
+    before = {p.name: p.read_bytes() for p in run.iterdir()}
+    _fails(["train", "--resume", str(run)], capsys, *fragments)
+    assert {p.name: p.read_bytes() for p in run.iterdir()} == before  # no config rewrite, no lock left
+
+
+@pytest.mark.parametrize(
+    ("folder", "fragment"),
+    [("afile", "afile is a file, not a folder"), ("/proc/no/logs", "cannot create")],
+)
+def test_log_folder_that_cannot_hold_runs_is_one_line(folder, fragment, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    Path("afile").write_text("x")
+    _fails([*TRAIN, "-n", "100", "-f", folder, "--hyperparams", *TINY], capsys, fragment)
+    assert sorted(os.listdir()) == ["afile"] and Path("afile").read_text() == "x"
+
+
+# -- 3. resume with a bad budget ---------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("budget", "fragment"),
+    [("-5", "-n/--n-timesteps must be positive, got -5"), ("60", "-n 60 is below the 100 env steps")],
+)
+def test_resume_with_a_bad_budget_writes_nothing(run, capsys, budget, fragment):
+    before = {p.name: p.read_bytes() for p in run.iterdir()}
+    _fails(["train", "--resume", str(run), "-n", budget], capsys, fragment)
+    assert {p.name: p.read_bytes() for p in run.iterdir()} == before
+
+
+# -- 4. one process per run ------------------------------------------------------------------
+
+
+class _ResumeAgain(BaseCallback):
+    """While this run trains, start a second ``--resume`` of it (and keep its exit status)."""
+
+    def __init__(self, run_dir: Path):
+        super().__init__()
+        self.run_dir = run_dir
+        self.code: object = None
+
+    def _on_step(self) -> bool:
+        if self.code is None:
+            try:
+                main(["train", "--resume", str(self.run_dir), "--verbose", "0"])
+                self.code = 0
+            except SystemExit as exc:
+                self.code = exc.code
+        return True
+
+
+def test_second_resume_of_a_training_run_is_refused(run, capsys):
+    second = _ResumeAgain(run)
+    assert main(["train", "--resume", str(run), "--verbose", "0"], callbacks=[second]) == 0
+    assert second.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (
+        f"sb3-mqf train: error: {run} is in use: process {os.getpid()} is training it "
+        f"(lock {run / 'train.lock'}); wait for it to end or stop it"
+    )
+    assert not (run / "train.lock").exists() and _config(run)["status"] == "complete"
+    assert len(_monitor(run)) == 3  # one writer: 150 env steps, 3 episodes
+
+
+# -- 5. SIGKILL --------------------------------------------------------------------------------
+
+_KILLED = """
+import os, signal, sys, torch
+from stable_baselines3.common.callbacks import BaseCallback
+from sb3_mqf.zoo.cli import main
+torch.set_num_threads(1)
+
+class Kill(BaseCallback):
+    def _on_step(self):
+        if self.num_timesteps >= 220:  # 110 env steps: after the episode that ends at 100
+            os.kill(os.getpid(), signal.SIGKILL)
+        return True
+
+main(sys.argv[1:], callbacks=[Kill()])
+"""
+
+
+def test_sigkill_then_resume_trims_the_monitor_and_takes_over_the_lock(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    Path("killed.py").write_text(textwrap.dedent(_KILLED))
+    argv = [*TRAIN, "-n", "150", "--save-freq", "80", "--seed", "5", "--hyperparams", *TINY]
+    result = subprocess.run([sys.executable, "killed.py", *argv], capture_output=True, text=True, check=False)
+    assert result.returncode == -signal.SIGKILL, result.stderr
+    assert [row["timesteps"] for row in _monitor(RUN)] == [50, 100]  # the checkpoint is at 80
+    assert (RUN / "train.lock").is_file() and _config(RUN)["status"] == "running"
+
+    assert main(["train", "--resume", str(RUN), "--verbose", "0"]) == 0
+    assert "taking over the stale lock" in capsys.readouterr().err
+    rows = _monitor(RUN)
+    assert len(rows) == 2  # 3 episodes logged for 2 played: the one ending at 100 came after the checkpoint
+    assert [row["timesteps"] for row in rows] == [50, 130]
+    assert rows[1]["t"] >= rows[0]["t"]  # the time column goes on from the last kept row
+    assert _evaluated(RUN) == [50, 100, 150] and _config(RUN)["status"] == "complete"
+    assert not (RUN / "train.lock").exists()
+
+
+# -- 6. bad input leaves no folder behind ---------------------------------------------------------
+
+
+class _OutOfMemory(BaseCallback):
+    def _on_step(self) -> bool:
+        raise RuntimeError("CUDA out of memory. Tried to allocate 4.80 GiB (GPU 0; 79.11 GiB total capacity)")
+
+
+@pytest.mark.parametrize(
+    ("overrides", "callbacks", "fragments"),
+    [
+        (["batch_size:-1"], [], ["batch_size=-1 is out of range"]),
+        (
+            ["policy_kwargs:dict(net_arch=[16], n_action_samples=10**12)"],
+            [],
+            ["out of memory building the model", "n_action_samples=1000000000000", "8 TB"],
+        ),
+        ([], [_OutOfMemory()], ["out of memory training (it asked for 4.80 GiB)", "n_action_samples=32"]),
+    ],
+)
+def test_values_that_cannot_run_leave_no_run_folder(
+    overrides, callbacks, fragments, tmp_path, monkeypatch, capsys
+):
+    monkeypatch.chdir(tmp_path)
+    (Path("logs/mqf") / f"{ENV}_1").mkdir(parents=True)
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exc:
+        main([*TRAIN, "-n", "100", "--hyperparams", *TINY, *overrides], callbacks=callbacks)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and all(f in err[0] for f in fragments), err
+    assert os.listdir("logs/mqf") == [f"{ENV}_1"]  # no new run folder, the next run is still _2
+
+
+# -- 7. replay buffer files ---------------------------------------------------------------------
+
+
+def test_replay_buffer_keeps_the_filled_rows_and_resumes_exactly(interrupted, run, capsys):
+    saved = interrupted[1]
+    # SB3's pickle of this buffer is 68 MB (500 000 rows x 2 agents, all preallocated); 99 rows are filled.
+    assert saved["pos"] == 99 and (run / "replay_buffer.npz").stat().st_size < 100_000
+
+    class Check(BaseCallback):
+        def _on_training_start(self) -> None:
+            self.loaded = _buffer_state(self.model)
+
+        def _on_step(self) -> bool:
+            return True
+
+    check = Check()
+    assert main(["train", "--resume", str(run), "--verbose", "0"], callbacks=[check]) == 0
+    assert _same_buffer(check.loaded, saved)
+    assert not (run / "replay_buffer.npz").exists()  # removed after a completed run
+
+
+def test_full_replay_buffer_round_trip(tmp_path):
+    from sb3_mqf.zoo.build import build_model, make_envs, prepare
+
+    hyperparams, _ = prepare("mqf", ENV, [*TINY, "buffer_size:100"])
+    venv, eval_env = make_envs("mqf", ENV, hyperparams, seed=0)
+    try:
+        a, b = (build_model("mqf", hyperparams, venv, seed=0, device="cpu") for _ in range(2))
+    finally:
+        venv.close()
+        eval_env.close()
+    rng = np.random.default_rng(0)
+    for array in storage_arrays(a.replay_buffer).values():
+        array[:] = rng.standard_normal(array.shape)
+    a.replay_buffer.pos, a.replay_buffer.full = 37, True  # wrapped around
+    save_replay_buffer(a.replay_buffer, tmp_path / "rb.npz", num_timesteps=1234)
+    assert load_replay_buffer(b.replay_buffer, tmp_path / "rb.npz") == 1234
+    assert _same_buffer(_buffer_state(a), _buffer_state(b))
