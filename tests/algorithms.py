@@ -7,7 +7,7 @@ from typing import Any
 
 from mpe2 import simple_spread_v3
 
-from sb3_mqf import CDDPG, CQF, IDDPG, IQF, MADDPG, MQF, QF
+from sb3_mqf import CDDPG, CQF, IDDPG, IQF, MADDPG, MATD3, MQF, QF
 from sb3_mqf.envs import make_vec_env
 
 LANDMARKS = "LandmarkCapture-2A2L-v0"
@@ -42,7 +42,7 @@ class Case:
 
     def make_model(self, env: Any) -> Any:
         kwargs = dict(learning_starts=40, batch_size=16, seed=0, policy_kwargs=dict(net_arch=[16]))
-        if self.cls in (IDDPG, CDDPG, MADDPG):
+        if issubclass(self.cls, (IDDPG, CDDPG, MADDPG)):
             kwargs["train_freq"] = 1
         else:
             kwargs["policy_kwargs"]["n_action_samples"] = 64
@@ -82,6 +82,8 @@ CASES = [
         "agents",
         dict(reward="team", share_parameters=True, agent_id=True, noise_type="ornstein-uhlenbeck"),
     ),
+    Case("matd3", MATD3, LANDMARKS, "agents"),  # twin critics per agent, delayed actors
+    Case("matd3_team_shared", MATD3, LANDMARKS, "agents", dict(reward="team", share_parameters=True)),
 ]
 
 CASE_IDS = [case.name for case in CASES]

@@ -16,6 +16,10 @@ step, for every agent at once::
 learns the team reward ``team_reward_weight * sum_j r_j`` with the copy's
 terminal flag. The losses are sums over agents, so every actor and critic gets
 the gradient of its own loss whatever the number of agents.
+
+:class:`~sb3_mqf.matd3.matd3.MATD3` is this update with TD3's changes: twin critics
+(``policy_kwargs=dict(n_critics=2)``, the target takes their min), smoothed target
+actions (:meth:`MADDPG.target_actions`) and actor updates every ``policy_delay`` steps.
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
 from sb3_mqf.common.buffers import JointReplayBuffer, JointReplayBufferSamples
-from sb3_mqf.common.torch_layers import clip_grad_norm_per_member
+from sb3_mqf.common.torch_layers import BatchedMlp, clip_grad_norm_per_member
 from sb3_mqf.common.utils import (
     BudgetChecks,
     CriticLearningRate,
@@ -94,6 +98,8 @@ class MADDPG(BudgetChecks, CriticLearningRate, OffPolicyAlgorithm):
     policy: MADDPGPolicy
     replay_buffer: JointReplayBuffer
     layout = "agents"
+    #: Critic updates per actor (and target) update; MADDPG updates both at every step.
+    policy_delay: int = 1
 
     def __init__(
         self,
@@ -177,6 +183,16 @@ class MADDPG(BudgetChecks, CriticLearningRate, OffPolicyAlgorithm):
         return self.policy.critic_optimizer
 
     @property
+    def actor(self) -> BatchedMlp:
+        """The actors (one batched network), as SB3's TD3 names them."""
+        return self.policy.actor
+
+    @property
+    def critic(self) -> BatchedMlp:
+        """The critics (one batched network), as SB3's TD3 names them."""
+        return self.policy.critic
+
+    @property
     def n_agents(self) -> int:
         """Agents of one copy."""
         return self.policy.n_agents
@@ -196,16 +212,24 @@ class MADDPG(BudgetChecks, CriticLearningRate, OffPolicyAlgorithm):
         team = self.team_reward_weight * rewards.sum(dim=1, keepdim=True)
         return team.expand_as(rewards), data.dones.reshape(-1, 1).expand_as(rewards)
 
+    def target_actions(self, next_obs: th.Tensor) -> th.Tensor:
+        """The joint action the targets bootstrap on: every target actor's ``mu_j_target(o'_j)``, ``[B, N, d]``.
+
+        :param next_obs: next observations ``[B, N, obs_dim]``
+        """
+        return self.policy.actions(next_obs, target=True)
+
     def critic_targets(self, data: JointReplayBufferSamples) -> th.Tensor:
-        """``y_i = r_i + gamma * (1 - d_i) * Q_i_target(o', mu_1_target(o'_1), ..., mu_N_target(o'_N))``, ``[B, N]``.
+        """``y_i = r_i + gamma * (1 - d_i) * min_k Q_ki_target(o', a')``, ``[B, N]``, ``a'`` from
+        :meth:`target_actions` (the min is over the ``n_critics`` critics of agent ``i``; MADDPG has one).
 
         :param data: a joint replay sample
         """
         rewards, dones = self.rewards_and_dones(data)
         with th.no_grad():
-            next_actions = self.policy.actions(data.next_observations, target=True)
-            next_q = self.policy.q_values(data.next_observations, next_actions, target=True)
-            return rewards + (1.0 - dones) * self.gamma * next_q
+            next_actions = self.target_actions(data.next_observations)
+            next_q = self.policy.all_q_values(data.next_observations, next_actions, target=True)
+            return rewards + (1.0 - dones) * self.gamma * next_q.min(dim=1).values
 
     def train(self, gradient_steps: int, batch_size: int = 512) -> None:
         policy = self.policy
@@ -213,19 +237,23 @@ class MADDPG(BudgetChecks, CriticLearningRate, OffPolicyAlgorithm):
         self._update_learning_rate([policy.actor_optimizer, policy.critic_optimizer])
         critic_losses, actor_losses = [], []
         for _ in range(gradient_steps):
+            self._n_updates += 1
             data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
             obs = data.observations.reshape(batch_size, self.n_agents, -1)
             actions = data.actions.reshape(batch_size, self.n_agents, -1)
 
-            # Critics: regress every Q_i on its target with the replayed joint action.
-            targets = self.critic_targets(data)
-            q = policy.q_values(obs, actions)
-            critic_loss = F.mse_loss(q, targets, reduction="none").mean(dim=0).sum()
+            # Critics: regress every Q_ki on agent i's target with the replayed joint action.
+            targets = self.critic_targets(data).unsqueeze(1)  # [B, 1, N]
+            q = policy.all_q_values(obs, actions)  # [B, n_critics, N]
+            critic_loss = F.mse_loss(q, targets.expand_as(q), reduction="none").mean(dim=0).sum()
             policy.critic_optimizer.zero_grad()
             critic_loss.backward()
             if self.max_grad_norm is not None:
                 clip_grad_norm_per_member(list(policy.critic.parameters()), self.max_grad_norm)
             policy.critic_optimizer.step()
+            critic_losses.append(critic_loss.item() / self.n_agents)
+            if self._n_updates % self.policy_delay:
+                continue
 
             # Actors: ascend Q_i through agent i's own action only; the critics stay fixed.
             policy.critic.requires_grad_(False)
@@ -239,12 +267,11 @@ class MADDPG(BudgetChecks, CriticLearningRate, OffPolicyAlgorithm):
 
             polyak_update(policy.critic.parameters(), policy.critic_target.parameters(), self.tau)
             polyak_update(policy.actor.parameters(), policy.actor_target.parameters(), self.tau)
-            critic_losses.append(critic_loss.item() / self.n_agents)
             actor_losses.append(actor_loss.item() / self.n_agents)
-        self._n_updates += gradient_steps
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/critic_loss", float(np.mean(critic_losses)))
-        self.logger.record("train/actor_loss", float(np.mean(actor_losses)))
+        if actor_losses:
+            self.logger.record("train/actor_loss", float(np.mean(actor_losses)))
 
     # -- SB3 plumbing ----------------------------------------------------------
 
@@ -253,7 +280,7 @@ class MADDPG(BudgetChecks, CriticLearningRate, OffPolicyAlgorithm):
         total_timesteps: int,
         callback: MaybeCallback = None,
         log_interval: int = 4,
-        tb_log_name: str = "MADDPG",
+        tb_log_name: str | None = None,
         reset_num_timesteps: bool = True,
         progress_bar: bool = False,
     ) -> SelfMADDPG:
@@ -261,7 +288,7 @@ class MADDPG(BudgetChecks, CriticLearningRate, OffPolicyAlgorithm):
             total_timesteps=total_timesteps,
             callback=callback,
             log_interval=log_interval,
-            tb_log_name=tb_log_name,
+            tb_log_name=tb_log_name or type(self).__name__,
             reset_num_timesteps=reset_num_timesteps,
             progress_bar=progress_bar,
         )

@@ -1,4 +1,4 @@
-"""MADDPG policy: decentralised deterministic actors and one centralised critic per agent.
+"""MADDPG policy: decentralised deterministic actors and centralised critics, ``n_critics`` per agent.
 
 All tensors are ``[batch, n_agents, ...]`` (joint transitions of the agents
 layout). The ``N`` actors and the ``N`` critics are each ONE batched network
@@ -10,6 +10,11 @@ would need a Python loop over agents in every forward pass, while the batched
 form is the same few lines and ``N`` times fewer kernel launches. Each member is
 an MLP like SB3's (``net_arch``, ``activation_fn``, ``nn.Linear`` initialisation;
 the actor ends in ``tanh`` as SB3's actor does).
+
+With ``n_critics = K > 1`` (MATD3's twin critics) every agent has ``K`` critics
+of the same input; the critic network then holds ``K * N`` members, critic-major
+(member ``k * N + i`` is critic ``k`` of agent ``i``; ``K`` members with shared
+parameters), so all critics of all agents are still one batched call.
 
 Critic input of agent ``i`` (one row of :meth:`MADDPGPolicy.critic_input`)::
 
@@ -50,6 +55,7 @@ class MADDPGPolicy(AgentsPolicy):
         (``False``, the paper's MADDPG)
     :param agent_id: append a one-hot agent id to each actor's observation (lets shared
         actors behave differently)
+    :param n_critics: critics per agent (MADDPG: 1; MATD3's twin critics: 2)
     :param optimizer_class: optimizer of actors and critics
     :param optimizer_kwargs: optimizer keyword arguments besides the learning rate
     """
@@ -64,9 +70,12 @@ class MADDPGPolicy(AgentsPolicy):
         n_agents: int = 1,
         share_parameters: bool = False,
         agent_id: bool = False,
+        n_critics: int = 1,
         optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
         optimizer_kwargs: dict[str, Any] | None = None,
     ):
+        if not isinstance(n_critics, int) or isinstance(n_critics, bool) or n_critics < 1:
+            raise ValueError(f"n_critics must be an integer >= 1, got {n_critics!r}")
         super().__init__(
             observation_space,
             action_space,
@@ -78,11 +87,12 @@ class MADDPGPolicy(AgentsPolicy):
             optimizer_class,
             optimizer_kwargs,
         )
+        self.n_critics = n_critics
         self._build(lr_schedule)
 
     @property
     def n_members(self) -> int:
-        """Networks per role: 1 with shared parameters, else one per agent."""
+        """Actors, and critics per critic index: 1 with shared parameters, else one per agent."""
         return 1 if self.share_parameters else self.n_agents
 
     @property
@@ -97,7 +107,8 @@ class MADDPGPolicy(AgentsPolicy):
         )
 
     def _make_critic(self) -> BatchedMlp:
-        return BatchedMlp(self.critic_in_dim, 1, self.net_arch, self.activation_fn, self.n_members)
+        n_members = self.n_critics * self.n_members
+        return BatchedMlp(self.critic_in_dim, 1, self.net_arch, self.activation_fn, n_members)
 
     def _build(self, lr_schedule: Schedule) -> None:
         self.actor, self.critic = self._make_actor(), self._make_critic()
@@ -142,18 +153,33 @@ class MADDPGPolicy(AgentsPolicy):
             parts.append(self.one_hot_ids(batch, states))
         return th.cat(parts, dim=-1)
 
-    def q_values(self, obs: th.Tensor, joint_actions: th.Tensor, target: bool = False) -> th.Tensor:
-        """``Q_i(o_1..o_N, a_1..a_N)`` of every agent's critic, ``[B, N]``.
+    def all_q_values(self, obs: th.Tensor, joint_actions: th.Tensor, target: bool = False) -> th.Tensor:
+        """``Q_ki(o_1..o_N, a_1..a_N)`` of every critic ``k`` of every agent ``i``, ``[B, n_critics, N]``.
 
         :param obs: observations ``[B, N, obs_dim]``
         :param joint_actions: scaled joint actions, see :meth:`critic_input`
         :param target: use the target critics
         """
         net = self.critic_target if target else self.critic
-        return self._members(net, self.critic_input(obs, joint_actions)).squeeze(-1)
+        x = self.critic_input(obs, joint_actions)  # [B, N, in]
+        batch, n, k = x.shape[0], self.n_agents, self.n_critics
+        if self.share_parameters:  # agents are batch rows of each of the K members
+            return net(x.unsqueeze(-2)).squeeze(-1).transpose(1, 2)
+        x = x.unsqueeze(1).expand(batch, k, n, x.shape[-1]).reshape(batch, k * n, x.shape[-1])
+        return net(x).reshape(batch, k, n)
+
+    def q_values(self, obs: th.Tensor, joint_actions: th.Tensor, target: bool = False) -> th.Tensor:
+        """``Q_i(o_1..o_N, a_1..a_N)`` of every agent's (first) critic, ``[B, N]``.
+
+        :param obs: observations ``[B, N, obs_dim]``
+        :param joint_actions: scaled joint actions, see :meth:`critic_input`
+        :param target: use the target critics
+        """
+        return self.all_q_values(obs, joint_actions, target)[:, 0]
 
     def actor_losses(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
-        """Each agent's deterministic policy-gradient loss ``-E[Q_i(o, a_1..mu_i(o_i)..a_N)]``, ``[N]``.
+        """Each agent's deterministic policy-gradient loss ``-E[Q_i(o, a_1..mu_i(o_i)..a_N)]``, ``[N]``
+        (through the first critic of each agent, as TD3's actor).
 
         Critic ``i`` gets the replayed joint action with agent ``i``'s action replaced by
         ``mu_i(o_i)``; the other agents' actions stay the replayed ones, so loss ``i``
@@ -173,6 +199,9 @@ class MADDPGPolicy(AgentsPolicy):
     def act(self, obs: th.Tensor, deterministic: bool) -> th.Tensor:
         """The actors' actions; they are deterministic, exploration noise is added by the algorithm."""
         return self.actions(obs)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        return {**super()._get_constructor_parameters(), "n_critics": self.n_critics}
 
     def set_training_mode(self, mode: bool) -> None:
         self.actor.train(mode)

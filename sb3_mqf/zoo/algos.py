@@ -33,12 +33,14 @@ class AlgoSpec:
     :param class_path: ``"module:Class"`` of the SB3 algorithm class
     :param label: the method's name in the paper's tables and in plots
     :param description: one line for ``sb3-mqf train --help`` and error messages
+    :param beyond_paper: a method the paper does not compare (``report`` says so under its tables)
     """
 
     name: str
     class_path: str
     label: str
     description: str
+    beyond_paper: bool = False
 
     def load_class(self) -> type:
         """Import and return the algorithm class.
@@ -70,6 +72,8 @@ ALGOS: dict[str, AlgoSpec] = {
         AlgoSpec("mqf_qmix", "sb3_mqf:MQF", "MQF-QMIX", "mixed Q-functionals, QMIX mixer"),
         AlgoSpec("maddpg", "sb3_mqf:MADDPG", "MADDPG-Ind", "MADDPG trained on individual rewards"),
         AlgoSpec("maddpg_team", "sb3_mqf:MADDPG", "MADDPG-Team", "MADDPG trained on the team reward"),
+        AlgoSpec("matd3", "sb3_mqf:MATD3", "MATD3-Ind", "MATD3 on individual rewards", beyond_paper=True),
+        AlgoSpec("matd3_team", "sb3_mqf:MATD3", "MATD3-Team", "MATD3 on the team reward", beyond_paper=True),
     )
 }
 
@@ -102,4 +106,6 @@ def method_label(algo: str, hyperparams: dict[str, Any]) -> str:
         return "MQF-QMIX" if str(hyperparams.get("mixer", "vdn")) == "qmix" else "MQF"
     if spec.class_path == "sb3_mqf:MADDPG":
         return "MADDPG-Team" if str(hyperparams.get("reward", "individual")) == "team" else "MADDPG-Ind"
+    if spec.class_path == "sb3_mqf:MATD3":
+        return "MATD3-Team" if str(hyperparams.get("reward", "individual")) == "team" else "MATD3-Ind"
     return spec.label

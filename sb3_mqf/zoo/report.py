@@ -17,6 +17,7 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
+from sb3_mqf.zoo.algos import ALGOS
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.paper import METHODS, METRIC_NAMES, PAPER, TABLES
 from sb3_mqf.zoo.runs import Run, check_one_budget, find_runs, split_unfinished
@@ -35,6 +36,10 @@ def cell_values(runs: list[Run]) -> dict[tuple[str, str, str], list[float]]:
             if value is not None:
                 out[(run.label, run.env, metric)].append(value)
     return out
+
+
+#: Labels of the methods the paper does not compare.
+BEYOND_PAPER = {spec.label for spec in ALGOS.values() if spec.beyond_paper}
 
 
 def _fmt(mean: float, half: float) -> str:
@@ -71,6 +76,9 @@ def render_table(
         lines.append("| " + " | ".join(cells) + " |")
     if not rows:
         lines.append("| _no runs_ |" + " |" * (len(header) - 1))
+    beyond = [label for label in rows if label in BEYOND_PAPER]
+    if beyond:
+        lines += ["", f"Beyond the paper's methods (no paper number): {', '.join(beyond)}."]
     return "\n".join(lines)
 
 
