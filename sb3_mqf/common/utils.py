@@ -1,5 +1,5 @@
-"""Small pieces shared by the algorithms: space and layout checks, exploration noise,
-and a separate critic learning rate for SB3 actor-critics."""
+"""Small pieces shared by the algorithms: space, layout and settings checks, exploration noise,
+a separate critic learning rate for SB3 actor-critics, and the counting convention."""
 
 from __future__ import annotations
 
