@@ -56,18 +56,28 @@ def _entries() -> list[tuple[str, str]]:
     return out
 
 
+#: Envs that no YAML lists, to build the ``default`` entries on (with their env_kwargs).
+UNLISTED = {
+    "single": ("MountainCarContinuous-v0", None),
+    "multi": ("mpe2.simple_spread_v3:parallel_env", ["continuous_actions:True", "N:2"]),
+}
+
+
 def test_every_algorithm_has_a_yaml_with_all_scenarios():
     from sb3_mqf.envs.registry import ENV_IDS
 
     entries = _entries()
     for algo in ALGOS:
-        envs = {e for a, e in entries if a == algo}
+        envs = {e for a, e in entries if a == algo} - {"default"}
         assert envs == ({"Pendulum-v1"} if algo == "qf" else set(ENV_IDS)), algo
 
 
 @pytest.mark.parametrize(("algo", "env_id"), _entries())
 def test_yaml_entry_builds_model_and_env(algo, env_id):
-    hyperparams, _ = prepare(algo, env_id, ["buffer_size:1000"])
+    env_kwargs = None
+    if env_id == "default":  # the entry of envs the file does not list
+        env_id, env_kwargs = UNLISTED["single" if algo == "qf" else "multi"]
+    hyperparams, _ = prepare(algo, env_id, ["buffer_size:1000"], env_kwargs=env_kwargs)
     venv, eval_env = make_envs(algo, env_id, hyperparams, seed=0)
     try:
         model = build_model(algo, hyperparams, venv, seed=0, device="cpu")
@@ -76,7 +86,7 @@ def test_yaml_entry_builds_model_and_env(algo, env_id):
         # The YAML counts environment steps; SB3 gets them times the agents on the agents layout.
         assert model.learning_starts == hyperparams["learning_starts"] * factor
         assert model.buffer_size == 1000 * factor
-        assert model.gamma == hyperparams["gamma"] and model.tau == hyperparams["tau"]
+        assert model.gamma == hyperparams["gamma"] and model.tau == hyperparams.get("tau", model.tau)
         assert model.train_freq.frequency == hyperparams["train_freq"]
         if "mixer" in hyperparams:
             assert model.policy.mixer is not None

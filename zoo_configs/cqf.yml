@@ -127,3 +127,26 @@ MultiWalkerLegs-4A2W-v0:  # 4A2W: 30000 episodes x 500 steps, 5 runs
   exploration_initial_eps: 0.0
   exploration_final_eps: 0.0
   policy_kwargs: "dict(net_arch=[256, 256], activation_fn=nn.Tanh, basis='polynomial', rank=2, n_action_samples=10000)"
+
+
+# default: any env this file does not list, e.g. a PettingZoo env given as module:callable
+# (--env mpe2.simple_spread_v3:parallel_env --env-kwargs continuous_actions:True). The paper's
+# common settings, as in the S-PP entry (its exploration noise and update period), with the
+# particle scenarios' budget of 10 000 episodes x 50 steps; tune n_timesteps to the env.
+default:
+  n_timesteps: 500000
+  policy: MlpQFunctional
+  n_envs: 1
+  learning_rate: 1.0e-3
+  buffer_size: 500000
+  learning_starts: 10000
+  batch_size: 512
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 50
+  gradient_steps: 1
+  noise_type: normal
+  noise_std: 0.1
+  exploration_initial_eps: 0.0
+  exploration_final_eps: 0.0
+  policy_kwargs: "dict(net_arch=[256, 256, 256], activation_fn=nn.Tanh, basis='polynomial', rank=2, n_action_samples=1000)"

@@ -137,3 +137,27 @@ MultiWalkerLegs-4A2W-v0:  # 4A2W: 30000 episodes x 500 steps, 5 runs
   noise_std: 0.1
   share_parameters: false
   policy_kwargs: "dict(net_arch=[256, 256, 256], activation_fn=nn.ReLU)"
+
+
+# default: any env this file does not list, e.g. a PettingZoo env given as module:callable
+# (--env mpe2.simple_spread_v3:parallel_env --env-kwargs continuous_actions:True). The paper's
+# common settings, as in the S-PP entry (its exploration noise and update period), with the
+# particle scenarios' budget of 10 000 episodes x 50 steps; tune n_timesteps to the env.
+default:
+  n_timesteps: 500000
+  policy: MlpPolicy
+  n_envs: 1
+  reward: team
+  learning_rate: 1.0e-3  # actors
+  critic_learning_rate: 1.0e-3
+  buffer_size: 500000
+  learning_starts: 10000
+  batch_size: 512
+  tau: 0.01
+  gamma: 0.99
+  train_freq: 50
+  gradient_steps: 1
+  noise_type: normal
+  noise_std: 0.1
+  share_parameters: false
+  policy_kwargs: "dict(net_arch=[256, 256, 256], activation_fn=nn.ReLU)"

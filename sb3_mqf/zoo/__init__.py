@@ -3,7 +3,8 @@
 :mod:`~sb3_mqf.zoo.cli` parses the command line and calls ``train``
 (:mod:`~sb3_mqf.zoo.train`, one :mod:`~sb3_mqf.zoo.job` per run), ``evaluate``,
 ``plot`` or ``report``; below them, :mod:`~sb3_mqf.zoo.build` turns a YAML
-entry (:mod:`~sb3_mqf.zoo.hyperparams`) into envs and a model,
+entry (:mod:`~sb3_mqf.zoo.hyperparams`) into envs (:mod:`~sb3_mqf.zoo.env_ids`
+says which ids ``--env`` takes) and a model,
 :mod:`~sb3_mqf.zoo.run_folder` reads and writes a run folder's files,
 :mod:`~sb3_mqf.zoo.runs` finds runs and tells the finished ones,
 :mod:`~sb3_mqf.zoo.checkpoints` (with :mod:`~sb3_mqf.zoo.replay_buffer`) writes

@@ -16,11 +16,21 @@ from pathlib import Path
 from typing import Any
 
 from sb3_mqf.zoo.algos import get_algo
+from sb3_mqf.zoo.env_ids import check_env_id, checked_factory, is_factory_id
 from sb3_mqf.zoo.errors import ZooError
-from sb3_mqf.zoo.hyperparams import algo_kwargs, load_entry, parse_overrides, validate_keys
+from sb3_mqf.zoo.hyperparams import (
+    algo_kwargs,
+    cut_budget,
+    load_entry,
+    make_schedule,
+    parse_overrides,
+    schedule_span,
+    validate_keys,
+)
 
 __all__ = [
     "EVAL_SEED_OFFSET",
+    "apply_schedules",
     "build_model",
     "check_buildable",
     "check_env_id",
@@ -35,44 +45,26 @@ __all__ = [
 EVAL_SEED_OFFSET = 10_000
 
 
-def check_env_id(env_id: str, layout: str, algo: str) -> None:
-    """Refuse env ids the algorithm cannot run, listing the valid ones.
-
-    Multi-agent algorithms run the six scenarios; QF runs registered
-    gymnasium ids (it is single-agent).
-    """
-    import gymnasium as gym
-
-    from sb3_mqf.envs.registry import ENV_IDS
-
-    if layout == "single":
-        if env_id in ENV_IDS:
-            raise ZooError(
-                f"{algo} is single-agent and cannot run the multi-agent scenario {env_id!r}; "
-                "use iqf, cqf or mqf, or a gymnasium id such as Pendulum-v1"
-            )
-        if env_id not in gym.envs.registry:
-            raise ZooError(
-                f"unknown env id {env_id!r}; {algo} runs registered gymnasium ids, e.g. Pendulum-v1"
-            )
-    elif env_id not in ENV_IDS:
-        raise ZooError(f"unknown env id {env_id!r}; valid env ids for {algo}: {', '.join(ENV_IDS)}")
-
-
 def prepare(
     algo: str,
     env_id: str,
     hyperparams: list[str] | None = None,
     conf_file: str | None = None,
     n_timesteps: int | None = None,
+    env_kwargs: list[str] | None = None,
 ) -> tuple[dict[str, Any], Path]:
     """Load, merge and validate the entry of ``env_id`` for ``algo``.
 
+    A budget below the entry's ``n_timesteps`` keeps the entry's schedules in
+    environment steps (:func:`~sb3_mqf.zoo.hyperparams.cut_budget`): the run
+    is the full run stopped early.
+
     :param algo: algorithm name
-    :param env_id: env id
+    :param env_id: env id (the YAML's ``default`` entry serves ids it does not list)
     :param hyperparams: ``--hyperparams`` entries (override the YAML's keys)
     :param conf_file: ``--conf-file`` (default ``zoo_configs/<algo>.yml``)
     :param n_timesteps: ``-n`` (overrides the entry's ``n_timesteps``; environment steps)
+    :param env_kwargs: ``--env-kwargs`` entries, merged over the entry's ``env_kwargs``
     :return: the merged hyperparameters (environment-step units) and the YAML path
     :raises ZooError: on any bad input
     """
@@ -83,12 +75,18 @@ def prepare(
     overrides = parse_overrides(hyperparams)
     merged = {**entry, **overrides}
     sources = dict.fromkeys(overrides, "--hyperparams")
+    if env_kwargs:
+        given = merged.get("env_kwargs") or {}
+        if not isinstance(given, dict):
+            raise ZooError(f"{sources.get('env_kwargs', path)}: env_kwargs must be a mapping, got {given!r}")
+        merged["env_kwargs"] = {**given, **parse_overrides(env_kwargs, "--env-kwargs")}
     if n_timesteps is not None:
         if n_timesteps <= 0:
             raise ZooError(f"-n/--n-timesteps must be positive, got {n_timesteps}")
         merged["n_timesteps"] = int(n_timesteps)
     validate_keys(merged, cls, env_id, path, sources)
     check_counts(merged, env_id, path, sources)
+    cut_budget(merged, cls, entry, set(overrides))
     return merged, path
 
 
@@ -122,17 +120,18 @@ def make_env(
     seed: int,
     render_mode: str | None = None,
 ) -> Any:
-    """A VecEnv of ``algo``'s layout with the entry's ``env_kwargs``.
+    """A VecEnv of ``algo``'s layout with the entry's ``env_kwargs`` (``module:callable`` ids are imported).
 
-    :raises ZooError: when the env refuses its ``env_kwargs``
+    :raises ZooError: when the env refuses its ``env_kwargs`` or the layouts cannot hold it
     """
     from sb3_mqf.envs import make_vec_env
 
     env_kwargs = dict(hyperparams.get("env_kwargs") or {})
     if render_mode is not None:
         env_kwargs["render_mode"] = render_mode
+    env = checked_factory(env_id) if is_factory_id(env_id) else env_id
     try:
-        return make_vec_env(env_id, n_envs=n_envs, layout=env_layout(algo), seed=seed, env_kwargs=env_kwargs)
+        return make_vec_env(env, n_envs=n_envs, layout=env_layout(algo), seed=seed, env_kwargs=env_kwargs)
     except (TypeError, ValueError) as exc:
         raise ZooError(f"cannot build {env_id!r} with env_kwargs {env_kwargs}: {exc}") from None
 
@@ -176,6 +175,25 @@ def build_model(
         if error is None:
             raise
         raise error from None
+
+
+def apply_schedules(model: Any, hyperparams: dict[str, Any]) -> None:
+    """Give a loaded model the schedules of ``hyperparams`` (a resumed run whose budget changed).
+
+    SB3 measures progress against the budget of each ``learn``; a resumed run
+    with a new budget gets the learning-rate and exploration schedules that
+    keep their lengths in environment steps (:func:`~sb3_mqf.zoo.hyperparams.rebudget`).
+    """
+    if "learning_rate" in hyperparams:
+        model.learning_rate = make_schedule(hyperparams["learning_rate"], schedule_span(hyperparams))
+        model._setup_lr_schedule()
+    if "exploration_fraction" in hyperparams and hasattr(model, "exploration_schedule"):
+        from stable_baselines3.common.utils import LinearSchedule
+
+        model.exploration_fraction = float(hyperparams["exploration_fraction"])
+        model.exploration_schedule = LinearSchedule(
+            model.exploration_initial_eps, model.exploration_final_eps, model.exploration_fraction
+        )
 
 
 def check_buildable(algo: str, env_id: str, hyperparams: dict[str, Any], device: str = "auto") -> None:

@@ -24,8 +24,16 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_mqf.common.utils import indices_per_copy
-from sb3_mqf.zoo.checkpoints import save_checkpoint
-from sb3_mqf.zoo.run_folder import MONITOR_STEPS, monitor_file, read_evaluations, write_evaluations
+from sb3_mqf.zoo.checkpoints import checkpoint_steps, drop_history_after, save_checkpoint, save_history
+from sb3_mqf.zoo.errors import DamagedFileError
+from sb3_mqf.zoo.run_folder import (
+    BEST_MODEL,
+    MONITOR_STEPS,
+    atomic_write,
+    monitor_file,
+    read_evaluations,
+    write_evaluations,
+)
 
 __all__ = ["AtomicCheckpointCallback", "GreedyEvalCallback", "MonitorCallback", "collect_episodes"]
 
@@ -82,11 +90,18 @@ class GreedyEvalCallback(BaseCallback):
     kept up to the checkpoint's step (later ones, from after the last
     checkpoint of an interrupted run, are dropped and redone).
 
+    Whenever an evaluation's mean team reward is a new best, the model is
+    written to ``best_model.zip`` (atomically), as SB3's ``EvalCallback``
+    does. On resume the best so far is the best of the kept evaluations; a
+    ``best_model.zip`` saved after the checkpoint (its evaluation was dropped)
+    is removed, and the next new best writes it again.
+
     :param eval_env: evaluation VecEnv of the training layout
     :param run_dir: the run folder (``evaluations.npz`` / ``.csv``)
     :param eval_freq_sb3: evaluation period in SB3 timesteps (<= 0: only the final evaluation)
     :param eval_episodes: test episodes per evaluation
     :param final_eval: also evaluate when training ends (unless it just did)
+    :param save_best: write ``best_model.zip`` at each new best mean team reward
     :param verbose: 1 prints one line per evaluation
     """
 
@@ -97,9 +112,12 @@ class GreedyEvalCallback(BaseCallback):
         eval_freq_sb3: int,
         eval_episodes: int,
         final_eval: bool = True,
+        save_best: bool = True,
         verbose: int = 0,
     ):
         super().__init__(verbose)
+        self.save_best = save_best
+        self.best_mean_reward = -np.inf
         self.eval_env = eval_env
         self.run_dir = Path(run_dir)
         self.eval_freq_sb3 = int(eval_freq_sb3)
@@ -112,6 +130,16 @@ class GreedyEvalCallback(BaseCallback):
 
     def _on_training_start(self) -> None:
         self.sb3_timesteps, self.evaluations = read_evaluations(self.run_dir, up_to=self.num_timesteps)
+        means = [float(np.mean(e["reward"])) for e in self.evaluations]
+        self.best_mean_reward = max(means, default=-np.inf)
+        best = self.run_dir / BEST_MODEL
+        if self.save_best and best.is_file():
+            try:
+                stale = checkpoint_steps(best) > self.num_timesteps
+            except DamagedFileError:
+                stale = True
+            if stale:
+                best.unlink()
         if self.eval_freq_sb3 > 0:
             self._next_eval = (self.num_timesteps // self.eval_freq_sb3 + 1) * self.eval_freq_sb3
 
@@ -132,6 +160,10 @@ class GreedyEvalCallback(BaseCallback):
         self.sb3_timesteps.append(int(self.num_timesteps))
         self.evaluations.append(episodes)
         write_evaluations(self.run_dir, self.sb3_timesteps, self.evaluations, self.indices_per_copy)
+        mean_reward = float(np.mean(episodes["reward"]))
+        if self.save_best and mean_reward > self.best_mean_reward:
+            self.best_mean_reward = mean_reward
+            atomic_write(self.run_dir / BEST_MODEL, self.model.save)
         env_steps = self.num_timesteps // self.indices_per_copy
         for name, values in episodes.items():
             key = "mean_reward" if name == "reward" else "mean_ep_length" if name == "length" else name
@@ -152,22 +184,33 @@ class GreedyEvalCallback(BaseCallback):
 class AtomicCheckpointCallback(BaseCallback):
     """Checkpoint (model + replay buffer, each replaced atomically) every ``save_freq_sb3`` SB3 timesteps.
 
+    With ``keep`` set, each checkpoint is also copied to
+    ``rl_model_<env steps>_steps.zip`` (rl-zoo's history, named in environment
+    steps), of which the last ``keep`` are kept (0: all).
+
     :param run_dir: the run folder
     :param save_freq_sb3: period in SB3 timesteps (from ``--save-freq`` in environment steps)
+    :param keep: ``--keep-checkpoints`` (``None``: the rotating ``checkpoint.zip`` only)
     """
 
-    def __init__(self, run_dir: str | Path, save_freq_sb3: int, verbose: int = 0):
+    def __init__(self, run_dir: str | Path, save_freq_sb3: int, keep: int | None = None, verbose: int = 0):
         super().__init__(verbose)
         self.run_dir = Path(run_dir)
         self.save_freq_sb3 = int(save_freq_sb3)
+        self.keep = keep
         self._next = self.save_freq_sb3
 
     def _on_training_start(self) -> None:
         self._next = (self.num_timesteps // self.save_freq_sb3 + 1) * self.save_freq_sb3
+        if self.keep is not None:
+            drop_history_after(self.run_dir, self.num_timesteps // indices_per_copy(self.training_env))
 
     def _on_step(self) -> bool:
         if self.num_timesteps >= self._next:
             save_checkpoint(self.model, self.run_dir)
+            if self.keep is not None:
+                env_steps = self.num_timesteps // indices_per_copy(self.training_env)
+                save_history(self.run_dir, env_steps, self.keep)
             while self._next <= self.num_timesteps:
                 self._next += self.save_freq_sb3
         return True

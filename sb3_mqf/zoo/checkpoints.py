@@ -18,6 +18,8 @@ it, never a traceback.
 from __future__ import annotations
 
 import os
+import re
+import shutil
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -33,17 +35,23 @@ from sb3_mqf.zoo.run_folder import (
     REPLAY_BUFFER_PREV,
     atomic_write,
     damaged_name,
+    history_file,
     temporary_path,
 )
 
 __all__ = [
     "checkpoint_steps",
     "discard_replay_buffers",
+    "drop_history_after",
+    "history",
     "load_algorithm",
     "load_for_resume",
     "resume_candidates",
     "save_checkpoint",
+    "save_history",
 ]
+
+_HISTORY_RE = re.compile(r"^rl_model_(\d+)_steps\.zip$")
 
 
 def load_algorithm(cls: type, path: str | Path, advice: str = "", **kwargs: Any) -> Any:
@@ -115,6 +123,33 @@ def save_checkpoint(
     (run_dir / LEGACY_REPLAY_BUFFER).unlink(missing_ok=True)  # superseded by replay_buffer.npz
     if model_path is not None:
         atomic_write(model_path, model.save)
+
+
+def history(run_dir: str | Path) -> list[tuple[int, Path]]:
+    """The run's ``rl_model_<N>_steps.zip`` files as ``(N, path)``, N (environment steps) ascending."""
+    found = ((_HISTORY_RE.match(p.name), p) for p in Path(run_dir).iterdir() if p.is_file())
+    return sorted((int(m.group(1)), p) for m, p in found if m)
+
+
+def save_history(run_dir: str | Path, env_steps: int, keep: int) -> Path:
+    """Copy ``checkpoint.zip`` to ``rl_model_<env_steps>_steps.zip`` (atomically), keeping the last ``keep``.
+
+    :param keep: how many history files to keep (0: all of them)
+    """
+    run_dir = Path(run_dir)
+    path = run_dir / history_file(env_steps)
+    atomic_write(path, lambda tmp: shutil.copyfile(run_dir / CHECKPOINT, tmp))
+    if keep > 0:
+        for _, old in history(run_dir)[:-keep]:
+            old.unlink(missing_ok=True)
+    return path
+
+
+def drop_history_after(run_dir: str | Path, env_steps: int) -> None:
+    """Remove history files saved after ``env_steps`` (by a killed run, past the checkpoint it resumes from)."""
+    for steps, path in history(run_dir):
+        if steps > env_steps:
+            path.unlink(missing_ok=True)
 
 
 def _write_tmp(path: Path, write: Callable[[Path], Any]) -> tuple[Path, Path]:

@@ -3,8 +3,8 @@
 Flags are named as rl-baselines3-zoo names them (``--algo``, ``--env``, ``-n``,
 ``--seed``, ``-f/--log-folder``, ``--hyperparams``, ``--conf-file``,
 ``--eval-freq``, ``--eval-episodes``, ``--save-freq``, ``-tb``, ``--device``,
-``--progress``), plus ``--seeds`` / ``--n-jobs`` for several seeds in parallel
-processes and ``--resume``. Every user error ends in one line on stderr and
+``--progress``, ``--env-kwargs``), plus ``--seeds`` / ``--n-jobs`` for several
+seeds in parallel processes, ``--resume`` and ``--keep-checkpoints``. Every user error ends in one line on stderr and
 exit status 2, never a traceback. ``python -m sb3_mqf.zoo`` runs the same command.
 """
 
@@ -45,8 +45,26 @@ def _add_train(sub: Any) -> None:
         "timesteps.",
     )
     p.add_argument("--algo", help=f"algorithm: {', '.join(ALGOS)}")
-    p.add_argument("--env", help="env id, e.g. LandmarkCapture-2A2L-v0 (Pendulum-v1 for qf)")
-    p.add_argument("-n", "--n-timesteps", type=int, default=None, help="training budget in environment steps")
+    p.add_argument(
+        "--env",
+        help="env id, e.g. LandmarkCapture-2A2L-v0 (Pendulum-v1 for qf), or any PettingZoo parallel env "
+        "with homogeneous Box spaces as module:callable, e.g. mpe2.simple_spread_v3:parallel_env",
+    )
+    p.add_argument(
+        "--env-kwargs",
+        nargs="+",
+        default=None,
+        metavar="KEY:VALUE",
+        help="env constructor arguments over the entry's env_kwargs, e.g. continuous_actions:True N:2",
+    )
+    p.add_argument(
+        "-n",
+        "--n-timesteps",
+        type=int,
+        default=None,
+        help="training budget in environment steps; below the YAML's n_timesteps the schedules keep their "
+        "full-budget lengths (the full run stopped early; see config.yml's schedules)",
+    )
     p.add_argument("--seed", type=int, default=-1, help="random seed (-1: draw one; saved in config.yml)")
     p.add_argument("--seeds", type=int, nargs="+", default=None, help="several seeds, one run each")
     p.add_argument("--n-jobs", type=int, default=1, help="runs trained in parallel processes (with --seeds)")
@@ -64,6 +82,14 @@ def _add_train(sub: Any) -> None:
     )
     p.add_argument("--eval-episodes", type=int, default=10, help="greedy test episodes per evaluation")
     p.add_argument("--save-freq", type=int, default=None, help="checkpoint every N env steps (atomic)")
+    p.add_argument(
+        "--keep-checkpoints",
+        type=int,
+        default=None,
+        metavar="K",
+        help="with --save-freq, also keep the last K checkpoints as rl_model_<N>_steps.zip, N in "
+        "environment steps (0: all; default: only the rotating checkpoint.zip)",
+    )
     p.add_argument(
         "-tb",
         "--tensorboard-log",
@@ -104,6 +130,17 @@ def _train(args: argparse.Namespace) -> int:
         raise ZooError(f"--eval-episodes must be >= 1, got {args.eval_episodes}")
     if args.save_freq is not None and args.save_freq <= 0:
         raise ZooError(f"--save-freq must be positive, got {args.save_freq}")
+    if args.keep_checkpoints is not None:
+        if args.keep_checkpoints < 0:
+            raise ZooError(f"--keep-checkpoints must be >= 0 (0: keep all), got {args.keep_checkpoints}")
+        if args.resume is not None:
+            raise ZooError("--keep-checkpoints is set when a run starts; a resumed run keeps its own")
+        if args.save_freq is None:
+            raise ZooError("--keep-checkpoints needs --save-freq N (the checkpoint period in env steps)")
+    if args.resume is not None and args.env_kwargs:
+        raise ZooError(
+            "--env-kwargs is set when a run starts; a resumed run rebuilds the env of its config.yml"
+        )
     if args.progress is None:
         args.progress = sys.stdout.isatty()
     return train(args)
@@ -115,7 +152,8 @@ def _add_evaluate(sub: Any) -> None:
         help="evaluate a trained run greedily and print team reward and metrics with 95%% CIs",
         description="Greedy test episodes of a run's final model (the paper uses 10 000). Prints the mean "
         "and the 95% t-interval over episodes of the team reward and the scenario's metrics, and writes "
-        "them to <run>/final_evaluation.json (used by `report`).",
+        "them to <run>/final_evaluation.json (used by `report`); those of --load-best and --load-checkpoint "
+        "go to <run>/evaluation_<model>.json, which `report` does not read.",
     )
     p.add_argument("run_dir", nargs="?", default=None, help="run folder (or --algo/--env/--exp-id)")
     p.add_argument("--algo", default=None)
@@ -127,7 +165,18 @@ def _add_evaluate(sub: Any) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the test env")
     p.add_argument("--gif", default=None, metavar="PATH", help="also write an animation of one episode")
     p.add_argument("--fps", type=int, default=20, help="frames per second of --gif")
-    p.add_argument("--checkpoint", action="store_true", help="evaluate checkpoint.zip, not the final model")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument(
+        "--checkpoint", action="store_true", help="evaluate checkpoint.zip, not the final model"
+    )
+    which.add_argument(
+        "--load-checkpoint",
+        type=int,
+        default=None,
+        metavar="STEPS",
+        help="evaluate rl_model_<STEPS>_steps.zip (STEPS in env steps; train with --keep-checkpoints)",
+    )
+    which.add_argument("--load-best", action="store_true", help="evaluate best_model.zip")
     p.add_argument("--no-save", action="store_true", help="do not write final_evaluation.json")
     p.add_argument("--device", default="auto")
     p.set_defaults(func=evaluate_command)

@@ -4,7 +4,11 @@ The paper's final numbers average 10 000 greedy test episodes after
 training; the default here is 100 (``-n 10000`` for the paper's protocol).
 The interval is Student's t over episodes (:func:`sb3_mqf.zoo.stats.mean_ci`).
 The result also goes to ``<run>/final_evaluation.json``, which
-``sb3-mqf report`` prefers over the last training-time evaluation.
+``sb3-mqf report`` prefers over the last training-time evaluation. The
+evaluation of another model of the run (``--load-best``: ``best_model.zip``;
+``--load-checkpoint N``: ``rl_model_<N>_steps.zip``) goes to
+``<run>/evaluation_<model>.json`` instead, so ``report`` only ever uses the
+final model's (:func:`~sb3_mqf.zoo.run_folder.evaluation_file`).
 """
 
 from __future__ import annotations
@@ -18,28 +22,76 @@ import numpy as np
 
 from sb3_mqf.zoo.algos import get_algo
 from sb3_mqf.zoo.build import make_env
-from sb3_mqf.zoo.checkpoints import load_algorithm
+from sb3_mqf.zoo.checkpoints import history, load_algorithm
 from sb3_mqf.zoo.errors import ZooError
-from sb3_mqf.zoo.run_folder import CHECKPOINT, load_config, model_file, write_final_evaluation
+from sb3_mqf.zoo.run_folder import (
+    BEST_MODEL,
+    CHECKPOINT,
+    evaluation_file,
+    history_file,
+    load_config,
+    model_file,
+    write_final_evaluation,
+)
 from sb3_mqf.zoo.runs import find_run, run_status
 from sb3_mqf.zoo.stats import mean_ci
 
-__all__ = ["evaluate_command", "evaluate_run", "load_model", "write_gif"]
+__all__ = ["choose_model", "evaluate_command", "evaluate_run", "load_model", "write_gif"]
+
+
+def choose_model(
+    run_dir: str | Path,
+    config: dict[str, Any],
+    checkpoint: bool = False,
+    load_checkpoint: int | None = None,
+    load_best: bool = False,
+) -> str:
+    """The model file to evaluate: the final model, ``checkpoint.zip``, ``rl_model_<N>_steps.zip`` or
+    ``best_model.zip``.
+
+    :raises ZooError: a history checkpoint or best model the run does not have (listing the steps it has)
+    """
+    run_dir = Path(run_dir)
+    if load_best:
+        if not (run_dir / BEST_MODEL).is_file():
+            raise ZooError(
+                f"{run_dir}: no {BEST_MODEL} (written at each new best evaluation during training)"
+            )
+        return BEST_MODEL
+    if load_checkpoint is not None:
+        name = history_file(load_checkpoint)
+        if not (run_dir / name).is_file():
+            steps = ", ".join(str(n) for n, _ in history(run_dir))
+            have = (
+                f"available steps: {steps}"
+                if steps
+                else "it has none (train with --save-freq N --keep-checkpoints K)"
+            )
+            raise ZooError(f"{run_dir}: no {name}; {have}")
+        return name
+    return CHECKPOINT if checkpoint else model_file(config["env"])
 
 
 def load_model(
-    run_dir: Path, config: dict[str, Any], env: Any, checkpoint: bool = False, device: str = "auto"
+    run_dir: Path,
+    config: dict[str, Any],
+    env: Any,
+    checkpoint: bool = False,
+    device: str = "auto",
+    model: str | None = None,
 ) -> Any:
-    """Load the run's final model (``<env_id>.zip``), or its ``checkpoint.zip``."""
-    path = run_dir / (CHECKPOINT if checkpoint else model_file(config["env"]))
+    """Load the run's final model (``<env_id>.zip``), its ``checkpoint.zip``, or the file ``model``."""
+    name = model or (CHECKPOINT if checkpoint else model_file(config["env"]))
+    path = run_dir / name
+    final = name == model_file(config["env"])
     if not path.is_file():
-        hint = "" if checkpoint else " (the run has not finished; try --checkpoint)"
+        hint = " (the run has not finished; try --checkpoint)" if final else ""
         raise ZooError(f"{run_dir}: no model file {path.name}{hint}")
     cls = get_algo(config["algo"]).load_class()
-    if checkpoint:
-        advice = "resume the run (train --resume) to write a new one"
-    else:
+    if final:
         advice = "evaluate its checkpoint with --checkpoint, or train the run again"
+    else:
+        advice = "resume the run (train --resume) to write a new one"
     return load_algorithm(cls, path, advice, env=env, device=device)
 
 
@@ -50,6 +102,7 @@ def evaluate_run(
     seed: int = 0,
     checkpoint: bool = False,
     device: str = "auto",
+    model: str | None = None,
 ) -> dict[str, dict[str, float]]:
     """Greedy evaluation of a run: ``{name: {"mean", "ci95", "std", "n"}}`` for reward, length and metrics."""
     from sb3_mqf.zoo.callbacks import collect_episodes
@@ -58,8 +111,8 @@ def evaluate_run(
     config = load_config(run_dir)
     env = make_env(config["algo"], config["env"], config["hyperparams"], n_envs, seed)
     try:
-        model = load_model(run_dir, config, env, checkpoint, device)
-        episodes = collect_episodes(model, env, n_episodes, deterministic=True)
+        loaded = load_model(run_dir, config, env, checkpoint, device, model)
+        episodes = collect_episodes(loaded, env, n_episodes, deterministic=True)
     finally:
         env.close()
     summary = {}
@@ -75,7 +128,12 @@ def evaluate_run(
 
 
 def write_gif(
-    run_dir: str | Path, path: str | Path, seed: int = 0, fps: int = 20, checkpoint: bool = False
+    run_dir: str | Path,
+    path: str | Path,
+    seed: int = 0,
+    fps: int = 20,
+    checkpoint: bool = False,
+    model_name: str | None = None,
 ) -> int:
     """Write an animation of one greedy episode (``render_mode="rgb_array"``); returns the frame count."""
     import imageio
@@ -84,7 +142,7 @@ def write_gif(
     config = load_config(run_dir)
     env = make_env(config["algo"], config["env"], config["hyperparams"], 1, seed, "rgb_array")
     try:
-        model = load_model(run_dir, config, env, checkpoint)
+        model = load_model(run_dir, config, env, checkpoint, model=model_name)
         obs = env.reset()
         frames = [np.asarray(env.env_method("render", indices=[0])[0])]
         while True:
@@ -116,8 +174,12 @@ def evaluate_command(args: Any) -> int:
     if args.n_episodes < 1 or args.n_envs < 1:
         raise ZooError("--n-episodes and --n-envs must be >= 1")
     config = load_config(run_dir)
-    summary = evaluate_run(run_dir, args.n_episodes, args.n_envs, args.seed, args.checkpoint, args.device)
-    print(f"{config.get('label', config['algo'])} on {config['env']} (seed {config['seed']}, {run_dir}):")
+    load_checkpoint, load_best = getattr(args, "load_checkpoint", None), getattr(args, "load_best", False)
+    model_name = choose_model(run_dir, config, args.checkpoint, load_checkpoint, load_best)
+    summary = evaluate_run(run_dir, args.n_episodes, args.n_envs, args.seed, False, args.device, model_name)
+    print(
+        f"{config.get('label', config['algo'])} on {config['env']} (seed {config['seed']}, {run_dir}, {model_name}):"
+    )
     print(f"{args.n_episodes} greedy episodes, mean +- 95% CI (Student's t over episodes)")
     width = max(len(name) for name in summary)
     for name, s in summary.items():
@@ -128,11 +190,12 @@ def evaluate_command(args: Any) -> int:
             "n_episodes": args.n_episodes,
             "seed": args.seed,
             "checkpoint": args.checkpoint,
+            "model": model_name,
             "metrics": summary,
         }
-        write_final_evaluation(run_dir, out)
+        write_final_evaluation(run_dir, out, evaluation_file(model_name, config["env"]))
     if args.gif:
-        frames = write_gif(run_dir, args.gif, args.seed, args.fps, args.checkpoint)
+        frames = write_gif(run_dir, args.gif, args.seed, args.fps, model_name=model_name)
         print(f"wrote {args.gif} ({frames} frames)")
     status = run_status(run_dir, config)
     if status != "complete":

@@ -27,12 +27,18 @@ from sb3_mqf.zoo.safe_eval import safe_eval
 
 __all__ = [
     "CONFIG_DIR",
+    "DEFAULT_ENTRY",
     "TIMESTEP_KEYS",
     "ZOO_KEYS",
     "algo_kwargs",
+    "cut_budget",
+    "entry_key",
     "load_entry",
     "make_schedule",
     "parse_overrides",
+    "rebudget",
+    "schedule_lengths",
+    "schedule_span",
     "to_sb3_timesteps",
     "validate_keys",
 ]
@@ -49,7 +55,11 @@ ZOO_KEYS: dict[str, str] = {
     "noise_type": "'normal' or 'ornstein-uhlenbeck' action noise",
     "noise_std": "standard deviation of the action noise (scaled action units)",
     "env_kwargs": "keyword arguments of the environment constructor",
+    "full_n_timesteps": "the budget the schedules span (environment steps; set when -n cuts n_timesteps)",
 }
+
+#: The YAML entry used for env ids a file does not list.
+DEFAULT_ENTRY = "default"
 
 #: Keys counted in environment steps in the YAMLs and in SB3 timesteps by SB3.
 TIMESTEP_KEYS = ("n_timesteps", "learning_starts", "buffer_size", "eval_freq", "save_freq")
@@ -93,10 +103,10 @@ def parse_value(text: str) -> Any:
         raise ValueError(str(exc)) from None
 
 
-def parse_overrides(entries: Sequence[str] | None) -> dict[str, Any]:
+def parse_overrides(entries: Sequence[str] | None, flag: str = "--hyperparams") -> dict[str, Any]:
     """``["learning_rate:0.01", "mixer=qmix", ...]`` -> ``{"learning_rate": 0.01, "mixer": "qmix"}``.
 
-    A ``policy_kwargs`` value is kept as the string it was given (checked to
+    ``flag`` names the option in error messages (``--env-kwargs`` parses the same way). A ``policy_kwargs`` value is kept as the string it was given (checked to
     evaluate to a dict), as rl-zoo keeps it in the YAML, so the saved config
     shows it as written.
 
@@ -107,19 +117,19 @@ def parse_overrides(entries: Sequence[str] | None) -> dict[str, Any]:
         match = _OVERRIDE_RE.match(entry.strip())
         if match is None:
             raise ZooError(
-                f"malformed --hyperparams entry {entry!r}: expected key:value (or key=value), e.g. learning_rate:0.001"
+                f"malformed {flag} entry {entry!r}: expected key:value (or key=value), e.g. learning_rate:0.001"
             )
         key, _, text = match.groups()
         try:
             value = parse_value(text)
         except ValueError as exc:
-            raise ZooError(f"malformed --hyperparams entry {entry!r}: {exc}") from None
-        if key == "policy_kwargs":
+            raise ZooError(f"malformed {flag} entry {entry!r}: {exc}") from None
+        if key == "policy_kwargs" and flag == "--hyperparams":
             if isinstance(value, str):
-                value = _check_policy_kwargs(value, f"--hyperparams entry {entry!r}")
+                value = _check_policy_kwargs(value, f"{flag} entry {entry!r}")
             else:
                 if not isinstance(value, dict):
-                    raise ZooError(f"malformed --hyperparams entry {entry!r}: policy_kwargs must be a dict")
+                    raise ZooError(f"malformed {flag} entry {entry!r}: policy_kwargs must be a dict")
                 value = text.strip()
         out[key] = value
     return out
@@ -151,10 +161,35 @@ def load_entry(algo: str, env_id: str, conf_file: str | Path | None = None) -> t
     """The YAML entry of ``env_id`` for ``algo`` (a copy), and the file it came from.
 
     :param algo: algorithm name; the file is ``CONFIG_DIR / f"{algo}.yml"`` unless ``conf_file``
-    :param env_id: the entry's key
+    :param env_id: the entry's key; an id the file does not list gets its ``default`` entry, if any
     :param conf_file: another YAML file in the same format (rl-zoo's ``--conf-file``)
     :raises ZooError: missing or malformed file, or no entry for ``env_id`` (the message lists the entries)
     """
+    data, path = _load_file(algo, conf_file)
+    key = _entry_key(data, env_id, path)
+    entry = data[key]
+    if not isinstance(entry, dict):
+        raise ZooError(f"{path}: entry {key!r} must be a mapping of hyperparameters")
+    return {str(k): _coerce(v) for k, v in entry.items()}, path
+
+
+def entry_key(algo: str, env_id: str, conf_file: str | Path | None = None) -> str:
+    """Which entry :func:`load_entry` reads for ``env_id``: ``env_id`` itself, or ``default``."""
+    data, path = _load_file(algo, conf_file)
+    return _entry_key(data, env_id, path)
+
+
+def _entry_key(data: dict[Any, Any], env_id: str, path: Path) -> str:
+    if env_id in data:
+        return env_id
+    if DEFAULT_ENTRY in data:
+        return DEFAULT_ENTRY
+    raise ZooError(
+        f"{path}: no entry for env id {env_id!r} and no {DEFAULT_ENTRY!r} entry; entries: {', '.join(map(str, data))}"
+    )
+
+
+def _load_file(algo: str, conf_file: str | Path | None) -> tuple[dict[Any, Any], Path]:
     path = Path(conf_file) if conf_file is not None else CONFIG_DIR / f"{algo}.yml"
     if not path.is_file():
         raise ZooError(f"hyperparameter file {path} not found (pass one with --conf-file)")
@@ -164,12 +199,7 @@ def load_entry(algo: str, env_id: str, conf_file: str | Path | None = None) -> t
         raise ZooError(f"{path}: not valid YAML: {' '.join(str(exc).split())}") from None
     if not isinstance(data, dict):
         raise ZooError(f"{path}: expected a mapping from env ids to hyperparameters")
-    if env_id not in data:
-        raise ZooError(f"{path}: no entry for env id {env_id!r}; entries: {', '.join(map(str, data))}")
-    entry = data[env_id]
-    if not isinstance(entry, dict):
-        raise ZooError(f"{path}: entry {env_id!r} must be a mapping of hyperparameters")
-    return {str(k): _coerce(v) for k, v in entry.items()}, path
+    return data, path
 
 
 def constructor_args(cls: type) -> set[str]:
@@ -233,8 +263,14 @@ def to_sb3_timesteps(env_steps: Mapping[str, int | None], indices_per_copy: int)
     return out
 
 
-def make_schedule(value: Any) -> Any:
-    """``"lin_1e-3"`` -> SB3 ``LinearSchedule`` from 1e-3 to 0 over training (rl-zoo's ``lin_``); numbers pass."""
+def make_schedule(value: Any, span: float = 1.0) -> Any:
+    """``"lin_1e-3"`` -> SB3 ``LinearSchedule`` from 1e-3 to 0 (rl-zoo's ``lin_``); numbers pass.
+
+    :param value: the YAML value
+    :param span: the schedule's length as a multiple of this run's budget (``full_n_timesteps /
+        n_timesteps``): above 1 the run stops before the schedule reaches 0, as the full run would
+        have been at that step
+    """
     if isinstance(value, str) and value.startswith("lin_"):
         from stable_baselines3.common.utils import LinearSchedule
 
@@ -242,8 +278,77 @@ def make_schedule(value: Any) -> Any:
             start = float(value[len("lin_") :])
         except ValueError:
             raise ZooError(f"bad schedule {value!r}: expected lin_<number>, e.g. lin_1e-3") from None
-        return LinearSchedule(start, 0.0, 1.0)
+        return LinearSchedule(start, 0.0, float(span))
     return value
+
+
+def cut_budget(hyperparams: dict[str, Any], cls: type, entry: Mapping[str, Any], given: set[str]) -> None:
+    """Keep the entry's schedules in environment steps when ``n_timesteps`` cuts the entry's budget.
+
+    A cut run is the full run stopped early: ``full_n_timesteps`` records the
+    entry's budget, over which ``lin_`` schedules decay
+    (:func:`algo_kwargs`), and ``exploration_fraction`` (the class default when
+    the entry has none) is rescaled by ``full / cut`` so that epsilon decays
+    over the same environment steps (it may exceed 1). A value of
+    ``exploration_fraction`` given with ``--hyperparams`` (in ``given``) is a
+    fraction of the cut budget and is kept as it is.
+
+    :param hyperparams: the merged entry, changed in place
+    :param cls: the algorithm class
+    :param entry: the YAML entry before overrides
+    :param given: keys set on the command line
+    """
+    full = int(entry.get("full_n_timesteps", entry.get("n_timesteps", 0)) or 0)
+    cut = int(hyperparams["n_timesteps"])
+    if "full_n_timesteps" in given or full <= cut:
+        return
+    hyperparams["full_n_timesteps"] = full
+    if "exploration_fraction" not in given:
+        fraction = hyperparams.get("exploration_fraction", _default(cls, "exploration_fraction"))
+        if fraction is not None:
+            hyperparams["exploration_fraction"] = float(fraction) * full / cut
+
+
+def rebudget(hyperparams: dict[str, Any], n_timesteps: int) -> None:
+    """A resumed run's new budget: its schedules keep their lengths in environment steps.
+
+    ``exploration_fraction`` is rescaled to the new budget; ``lin_`` schedules
+    keep decaying over ``full_n_timesteps`` (the old budget if it was not set).
+    """
+    old = int(hyperparams["n_timesteps"])
+    if int(n_timesteps) == old:
+        return
+    if "exploration_fraction" in hyperparams:
+        hyperparams["exploration_fraction"] = (
+            float(hyperparams["exploration_fraction"]) * old / int(n_timesteps)
+        )
+    if any(str(hyperparams.get(key, "")).startswith("lin_") for key in SCHEDULE_KEYS):
+        hyperparams.setdefault("full_n_timesteps", old)
+    hyperparams["n_timesteps"] = int(n_timesteps)
+
+
+def schedule_lengths(hyperparams: Mapping[str, Any]) -> dict[str, Any]:
+    """``config.yml``'s ``schedules``: the full and the cut budget and each schedule's length, in env steps."""
+    cut = int(hyperparams["n_timesteps"])
+    full = int(hyperparams.get("full_n_timesteps", cut))
+    out: dict[str, Any] = {"full_budget": full, "cut_budget": cut, "full_run_stopped_early": full > cut}
+    if "exploration_fraction" in hyperparams:
+        out["exploration_env_steps"] = round(float(hyperparams["exploration_fraction"]) * cut)
+    for key in SCHEDULE_KEYS:
+        if str(hyperparams.get(key, "")).startswith("lin_"):
+            out[f"{key}_env_steps"] = full
+    return out
+
+
+def schedule_span(hyperparams: Mapping[str, Any]) -> float:
+    """How many of this run's budgets the ``lin_`` schedules span: ``full_n_timesteps / n_timesteps``."""
+    cut = int(hyperparams["n_timesteps"])
+    return int(hyperparams.get("full_n_timesteps", cut)) / cut
+
+
+def _default(cls: type, name: str) -> Any:
+    param = inspect.signature(cls).parameters.get(name)
+    return None if param is None or param.default is inspect.Parameter.empty else param.default
 
 
 def algo_kwargs(
@@ -269,9 +374,11 @@ def algo_kwargs(
     }
     counts = {k: kwargs[k] for k in ("learning_starts", "buffer_size") if k in kwargs}
     kwargs.update(to_sb3_timesteps(counts, indices_per_copy))
+    kwargs.pop("full_n_timesteps", None)
+    span = schedule_span(hyperparams)
     for key in SCHEDULE_KEYS:
         if key in kwargs:
-            kwargs[key] = make_schedule(kwargs[key])
+            kwargs[key] = make_schedule(kwargs[key], span)
     if "policy_kwargs" in kwargs:
         text = kwargs["policy_kwargs"]
         kwargs["policy_kwargs"] = safe_eval(text) if isinstance(text, str) else dict(text)

@@ -20,13 +20,14 @@ from pathlib import Path
 from typing import Any
 
 from sb3_mqf.zoo.algos import get_algo, method_label
-from sb3_mqf.zoo.build import build_model, make_envs, memory_error
+from sb3_mqf.zoo.build import apply_schedules, build_model, make_envs, memory_error
 from sb3_mqf.zoo.checkpoints import discard_replay_buffers, load_for_resume, save_checkpoint
 from sb3_mqf.zoo.errors import ZooError
-from sb3_mqf.zoo.hyperparams import to_sb3_timesteps
+from sb3_mqf.zoo.hyperparams import schedule_lengths, to_sb3_timesteps
 from sb3_mqf.zoo.locks import RunLock
 from sb3_mqf.zoo.run_folder import (
     CHECKPOINT,
+    env_folder_name,
     load_config,
     model_file,
     remove_temporaries,
@@ -50,9 +51,12 @@ class TrainJob:
     :param run_dir: the run folder (created by :func:`~sb3_mqf.zoo.runs.allocate_run_dirs`)
     :param hyperparams: the merged entry, environment-step units
     :param conf_file: the YAML file the entry came from
+    :param conf_entry: the entry's key in it (the env id, or ``default``)
     :param eval_freq: evaluation period in environment steps (<= 0: final evaluation only)
     :param eval_episodes: episodes per evaluation
     :param save_freq: checkpoint period in environment steps (``None``: on Ctrl-C and at the end only)
+    :param keep_checkpoints: also keep the last K checkpoints as ``rl_model_<N>_steps.zip`` (0: all;
+        ``None``: the rotating ``checkpoint.zip`` only)
     :param tensorboard_log: SB3's ``tensorboard_log`` folder (``None``: off), see :func:`tensorboard_folder`
     :param device: torch device
     :param progress: show SB3's progress bar
@@ -70,9 +74,11 @@ class TrainJob:
     run_dir: str
     hyperparams: dict[str, Any]
     conf_file: str
+    conf_entry: str | None = None
     eval_freq: int = 10_000
     eval_episodes: int = 10
     save_freq: int | None = None
+    keep_checkpoints: int | None = None
     tensorboard_log: str | None = None
     device: str = "auto"
     progress: bool = False
@@ -92,7 +98,7 @@ def tensorboard_folder(flag: str | None, run_dir: Path, env_id: str) -> str | No
     """
     if flag is None:
         return None
-    return str(run_dir / "tb") if flag == "" else str(Path(flag) / env_id)
+    return str(run_dir / "tb") if flag == "" else str(Path(flag) / env_folder_name(env_id))
 
 
 def _versions() -> dict[str, str]:
@@ -127,14 +133,18 @@ def _new_config(job: TrainJob, venv: Any, per_copy: int, counts: dict[str, Any])
         "algo": job.algo,
         "label": method_label(job.algo, job.hyperparams),
         "env": job.env_id,
+        "env_folder": env_folder_name(job.env_id),
         "seed": job.seed,
         "run": Path(job.run_dir).name.rsplit("_", 1)[-1],
         "layout": getattr(venv, "layout", "single"),
         "n_agents": int(getattr(venv, "n_agents", 1)),
         "indices_per_copy": per_copy,
         "conf_file": str(job.conf_file),
+        "conf_entry": job.conf_entry or job.env_id,
         "hyperparams": job.hyperparams,
+        "schedules": schedule_lengths(job.hyperparams),
         "timesteps": counts,
+        "keep_checkpoints": job.keep_checkpoints,
         "eval_episodes": job.eval_episodes,
         "device": job.device,
         "tensorboard_log": job.tensorboard_log,
@@ -180,6 +190,7 @@ def _run_locked(job: TrainJob, resume: bool) -> int:
             device=job.device,
             tensorboard_log=job.tensorboard_log,
         )
+        apply_schedules(model, job.hyperparams)  # their lengths in env steps, whatever the new budget
     else:
         venv, eval_env = make_envs(job.algo, job.env_id, job.hyperparams, job.seed)
     try:
@@ -216,7 +227,8 @@ def _train(job: TrainJob, resume: bool, model: Any, venv: Any, eval_env: Any) ->
                 _finish(job, model, run_dir, model_path, config)
             print(f"{run_dir}: already at {done} env steps, nothing to do")
             return 0
-        config["hyperparams"]["n_timesteps"] = budget
+        config["hyperparams"] = job.hyperparams
+        config["schedules"] = schedule_lengths(job.hyperparams)
         config["timesteps"] = counts
         config.setdefault("resumed", []).append({"from_env_steps": done, "command": job.command})
     else:
@@ -235,7 +247,7 @@ def _train(job: TrainJob, resume: bool, model: Any, venv: Any, eval_env: Any) ->
         *job.callbacks,
     ]
     if sb3["save_freq"]:
-        callbacks.append(AtomicCheckpointCallback(run_dir, int(sb3["save_freq"])))
+        callbacks.append(AtomicCheckpointCallback(run_dir, int(sb3["save_freq"]), job.keep_checkpoints))
     learn_kwargs: dict[str, Any] = {"tb_log_name": job.algo}
     if job.log_interval > 0:
         learn_kwargs["log_interval"] = job.log_interval

@@ -19,7 +19,7 @@ import numpy as np
 
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.paper import METHODS, METRIC_NAMES
-from sb3_mqf.zoo.run_folder import EVALUATIONS_NPZ
+from sb3_mqf.zoo.run_folder import EVALUATIONS_NPZ, env_folder_name
 from sb3_mqf.zoo.runs import Run, check_one_budget, find_runs, split_unfinished
 from sb3_mqf.zoo.stats import mean_ci
 
@@ -89,7 +89,7 @@ def plot_command(args: Any) -> int:
     if not runs:
         raise ZooError(f"no finished, evaluated runs of {args.env} under {args.log_folder}")
     check_one_budget(runs)
-    output = args.output or Path(args.log_folder) / f"{args.env}_{args.metric}.png"
+    output = args.output or Path(args.log_folder) / f"{env_folder_name(args.env)}_{args.metric}.png"
     path = plot_curves(runs, args.metric, output, args.title)
     print(f"wrote {path} ({len(runs)} runs)")
     return 0

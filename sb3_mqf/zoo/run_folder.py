@@ -2,7 +2,8 @@
 
 ``train`` lays a run out as rl-baselines3-zoo does,
 ``<log_folder>/<algo>/<env_id>_<n>/``, with ``<n>`` one more than the
-largest existing::
+largest existing (``<env_id>`` as :func:`env_folder_name` writes it: ``:`` of a
+``module:callable`` id becomes ``-``)::
 
     <env_id>.zip           the final model (also written on Ctrl-C)
     config.yml             the exact configuration: hyperparameters in environment steps,
@@ -13,8 +14,11 @@ largest existing::
     checkpoint.zip         the latest checkpoint (model + step counter)
     replay_buffer.npz      its replay buffer (kept after the end with --save-replay-buffer)
     checkpoint.prev.zip    the checkpoint before it, and its replay_buffer.prev.npz
+    rl_model_<N>_steps.zip checkpoint history with --keep-checkpoints (N in environment steps)
+    best_model.zip         the model of the best evaluation so far (mean team reward)
     train.lock             held while a process trains the run (:mod:`~sb3_mqf.zoo.locks`)
-    final_evaluation.json  written by ``sb3-mqf evaluate``
+    final_evaluation.json  written by ``sb3-mqf evaluate`` of the final model (``report`` reads it)
+    evaluation_<model>.json  ``evaluate --load-best`` / ``--load-checkpoint`` (``report`` does not)
     tb/                    TensorBoard events (with bare -tb)
 
 Files that a kill could leave half-written go through :func:`atomic_write`;
@@ -40,6 +44,7 @@ import yaml
 from sb3_mqf.zoo.errors import DamagedFileError, ZooError
 
 __all__ = [
+    "BEST_MODEL",
     "CHECKPOINT",
     "CHECKPOINT_PREV",
     "CONFIG",
@@ -53,6 +58,9 @@ __all__ = [
     "STATUS",
     "atomic_write",
     "damaged_name",
+    "env_folder_name",
+    "evaluation_file",
+    "history_file",
     "load_config",
     "model_file",
     "monitor_file",
@@ -77,6 +85,7 @@ LEGACY_REPLAY_BUFFER = "replay_buffer.pkl"
 EVALUATIONS_NPZ = "evaluations.npz"
 EVALUATIONS_CSV = "evaluations.csv"
 FINAL_EVALUATION = "final_evaluation.json"
+BEST_MODEL = "best_model.zip"
 
 #: ``config.yml``'s ``status``: ``running`` from the start, ``interrupted`` after Ctrl-C,
 #: ``complete`` (written last) once the run reached its budget and saved its final model.
@@ -87,9 +96,36 @@ _NPZ_NAMES = {"reward": "results", "length": "ep_lengths"}
 _NPZ_STEPS = ("timesteps", "sb3_timesteps")
 
 
+def env_folder_name(env_id: str) -> str:
+    """``env_id`` as run folders and model files name it: ``module:callable`` -> ``module-callable``.
+
+    Characters a folder name cannot hold on every system (``:``, ``/``, ``\\``, spaces) become ``-``;
+    the six scenarios and gymnasium ids keep their names. ``config.yml`` keeps the exact id.
+    """
+    return re.sub(r"[:/\\\s]", "-", env_id)
+
+
 def model_file(env_id: str) -> str:
-    """The final model's file name, ``<env_id>.zip``."""
-    return f"{env_id}.zip"
+    """The final model's file name, ``<env_id>.zip`` (see :func:`env_folder_name`)."""
+    return f"{env_folder_name(env_id)}.zip"
+
+
+def history_file(env_steps: int) -> str:
+    """A checkpoint of the history (``--keep-checkpoints``): ``rl_model_<env_steps>_steps.zip``."""
+    return f"rl_model_{int(env_steps)}_steps.zip"
+
+
+def evaluation_file(model: str, env_id: str) -> str:
+    """Where ``evaluate`` writes the evaluation of the model file ``model``.
+
+    The final model (and ``checkpoint.zip``, the latest state of an unfinished
+    run) go to ``final_evaluation.json``, which ``report`` reads; any other
+    model (``best_model.zip``, ``rl_model_<N>_steps.zip``) to
+    ``evaluation_<stem>.json``, which ``report`` does not read.
+    """
+    if model in (model_file(env_id), CHECKPOINT):
+        return FINAL_EVALUATION
+    return f"evaluation_{Path(model).stem}.json"
 
 
 def damaged_name(name: str) -> str:
@@ -136,10 +172,11 @@ def write_config(run_dir: str | Path, config: dict[str, Any]) -> None:
     atomic_write(Path(run_dir) / CONFIG, lambda tmp: tmp.write_text(yaml.safe_dump(config, sort_keys=False)))
 
 
-def write_final_evaluation(run_dir: str | Path, result: dict[str, Any]) -> None:
-    """Write ``final_evaluation.json``, which ``report`` prefers over the training-time evaluations."""
+def write_final_evaluation(run_dir: str | Path, result: dict[str, Any], name: str = FINAL_EVALUATION) -> None:
+    """Write ``final_evaluation.json`` (or ``name``, see :func:`evaluation_file`); ``report`` prefers the
+    former over the training-time evaluations."""
     text = json.dumps(result, indent=2, allow_nan=True)
-    atomic_write(Path(run_dir) / FINAL_EVALUATION, lambda tmp: tmp.write_text(text))
+    atomic_write(Path(run_dir) / name, lambda tmp: tmp.write_text(text))
 
 
 def _stack(evaluations: Sequence[dict[str, np.ndarray]], name: str) -> np.ndarray:

@@ -25,7 +25,14 @@ import numpy as np
 from sb3_mqf.zoo.algos import method_label
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.locks import lock_holder
-from sb3_mqf.zoo.run_folder import CONFIG, load_config, read_curve, read_evaluations, read_final_evaluation
+from sb3_mqf.zoo.run_folder import (
+    CONFIG,
+    env_folder_name,
+    load_config,
+    read_curve,
+    read_evaluations,
+    read_final_evaluation,
+)
 
 __all__ = [
     "Run",
@@ -41,11 +48,12 @@ __all__ = [
 
 
 def _run_pattern(env_id: str) -> re.Pattern[str]:
-    return re.compile(rf"^{re.escape(env_id)}_(\d+)$")
+    return re.compile(rf"^{re.escape(env_folder_name(env_id))}_(\d+)$")
 
 
 def numbered_runs(log_folder: str | Path, algo: str, env_id: str) -> list[tuple[int, Path]]:
-    """``(n, folder)`` of every ``<log_folder>/<algo>/<env_id>_<n>``, by ``n``."""
+    """``(n, folder)`` of every ``<log_folder>/<algo>/<env_id>_<n>``, by ``n`` (``env_id`` as
+    :func:`~sb3_mqf.zoo.run_folder.env_folder_name` writes it)."""
     root = Path(log_folder) / algo
     pattern = _run_pattern(env_id)
     found = ((m, p) for p in (root.iterdir() if root.is_dir() else []) if (m := pattern.match(p.name)))
@@ -69,7 +77,7 @@ def allocate_run_dirs(log_folder: str | Path, algo: str, env_id: str, count: int
         root.mkdir(parents=True, exist_ok=True)
         while len(runs) < count:
             used = numbered_runs(log_folder, algo, env_id)
-            candidate = root / f"{env_id}_{used[-1][0] + 1 if used else 1}"
+            candidate = root / f"{env_folder_name(env_id)}_{used[-1][0] + 1 if used else 1}"
             try:
                 candidate.mkdir()
             except FileExistsError:
@@ -99,7 +107,8 @@ def find_run(log_folder: str | Path, algo: str, env_id: str, exp_id: int = 0) ->
     for number, path in runs:
         if number == exp_id:
             return path
-    raise ZooError(f"no run {env_id}_{exp_id} under {root}; runs: {', '.join(p.name for _, p in runs)}")
+    names = ", ".join(p.name for _, p in runs)
+    raise ZooError(f"no run {env_folder_name(env_id)}_{exp_id} under {root}; runs: {names}")
 
 
 def latest_run_of_each_seed(

@@ -21,6 +21,7 @@ from typing import Any
 from sb3_mqf.zoo.build import EVAL_SEED_OFFSET, check_buildable, check_counts, prepare
 from sb3_mqf.zoo.checkpoints import resume_candidates
 from sb3_mqf.zoo.errors import ZooError
+from sb3_mqf.zoo.hyperparams import entry_key, rebudget
 from sb3_mqf.zoo.job import INTERRUPTED, TrainJob, run_job, tensorboard_folder
 from sb3_mqf.zoo.run_folder import CHECKPOINT, CONFIG, load_config
 from sb3_mqf.zoo.runs import allocate_run_dirs, find_run, latest_run_of_each_seed
@@ -101,7 +102,9 @@ def train(args: Any) -> int:
         return resume_run(args, command)
     seeds = list(args.seeds) if args.seeds else [args.seed]
     seeds = [s if s >= 0 else random.SystemRandom().randrange(2**31 - EVAL_SEED_OFFSET) for s in seeds]
-    hyperparams, path = prepare(args.algo, args.env, args.hyperparams, args.conf_file, args.n_timesteps)
+    hyperparams, path = prepare(
+        args.algo, args.env, args.hyperparams, args.conf_file, args.n_timesteps, args.env_kwargs
+    )
     check_tensorboard(args.tensorboard_log)
     check_buildable(args.algo, args.env, hyperparams, args.device)  # before any folder exists
     run_dirs = allocate_run_dirs(args.log_folder, args.algo, args.env, len(seeds))
@@ -115,9 +118,11 @@ def train(args: Any) -> int:
             run_dir=str(run_dir),
             hyperparams=dict(hyperparams),
             conf_file=str(path),
+            conf_entry=entry_key(args.algo, args.env, args.conf_file),
             eval_freq=args.eval_freq,
             eval_episodes=args.eval_episodes,
             save_freq=args.save_freq,
+            keep_checkpoints=args.keep_checkpoints,
             tensorboard_log=tensorboard_folder(args.tensorboard_log, run_dir, args.env),
         )
         for seed, run_dir in zip(seeds, run_dirs, strict=True)
@@ -157,7 +162,7 @@ def resume_run(args: Any, command: str) -> int:
             raise ZooError(f"--resume: {run_dir} has no {CHECKPOINT} to continue from")
         hyperparams = dict(config["hyperparams"])
         if args.n_timesteps is not None:
-            hyperparams["n_timesteps"] = int(args.n_timesteps)
+            rebudget(hyperparams, int(args.n_timesteps))  # schedules keep their lengths in env steps
         check_counts(hyperparams, config["env"], run_dir / CONFIG, {"n_timesteps": "-n/--n-timesteps"})
         check_tensorboard(config.get("tensorboard_log"))
         steps = config["timesteps"]["env_steps"]
@@ -171,9 +176,11 @@ def resume_run(args: Any, command: str) -> int:
                 run_dir=str(run_dir),
                 hyperparams=hyperparams,
                 conf_file=config["conf_file"],
+                conf_entry=config.get("conf_entry"),
                 eval_freq=int(steps["eval_freq"] or 0),
                 eval_episodes=int(config["eval_episodes"]),
                 save_freq=steps["save_freq"],
+                keep_checkpoints=config.get("keep_checkpoints"),
                 tensorboard_log=config.get("tensorboard_log"),
             )
         )
