@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Set up a virtual environment with sb3-mqf installed in editable mode (with the dev extra).
+# Set up a virtual environment with sb3-mqf installed in editable mode (with the dev and distributed extras).
 # Installs the CPU build of torch first when torch is absent, so that the package's
 # loose torch range does not pull a multi-GB CUDA build.
 set -euo pipefail
@@ -11,4 +11,4 @@ PYTHON=${PYTHON:-python3}
 if ! "$VENV/bin/python" -c "import torch" 2>/dev/null; then
   "$VENV/bin/python" -m pip install --quiet "torch==2.13.0"
 fi
-"$VENV/bin/python" -m pip install --quiet -e ".[dev]"
+"$VENV/bin/python" -m pip install --quiet -e ".[dev,distributed]"  # distributed: Ray, for sb3-mqf sweep

@@ -18,8 +18,10 @@ from typing import Any, NoReturn
 from sb3_mqf.zoo.algos import ALGOS
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.evaluate import evaluate_command
+from sb3_mqf.zoo.optimize import PRUNERS, SAMPLERS, optimize_command
 from sb3_mqf.zoo.plot import plot_command
 from sb3_mqf.zoo.report import report_command
+from sb3_mqf.zoo.sweep import DEFAULT_MAX_RETRIES, sweep_command
 from sb3_mqf.zoo.train import train
 
 __all__ = ["build_parser", "main"]
@@ -211,6 +213,108 @@ def _add_report(sub: Any) -> None:
     p.set_defaults(func=report_command)
 
 
+def _add_optimize(sub: Any) -> None:
+    p = sub.add_parser(
+        "optimize",
+        help="search hyperparameters with Optuna; writes the best as a zoo_configs entry",
+        description="Hyperparameter search (Optuna) over the algorithm's search space "
+        "(sb3_mqf/zoo/search_spaces.py), starting from its zoo_configs/ entry; --hyperparams fixes keys. "
+        "Each trial trains -n env steps in this process, with --n-evaluations greedy evaluations reported "
+        "to the pruner. Workers started with the same --study-name and --storage share one study. Writes "
+        "best.yml, trials.csv and Optuna's plots to <log_folder>/optimize/<algo>_<env>_<study>/.",
+    )
+    p.add_argument("--algo", required=True, help=f"algorithm: {', '.join(ALGOS)}")
+    p.add_argument("--env", required=True, help="env id (or module:callable, as for train)")
+    p.add_argument("--env-kwargs", nargs="+", default=None, metavar="KEY:VALUE", help="as for train")
+    p.add_argument(
+        "-n",
+        "--n-timesteps",
+        type=int,
+        default=None,
+        help="budget of each trial in env steps (default: the entry's)",
+    )
+    p.add_argument("--n-trials", type=int, default=10, help="trials this worker runs (default 10)")
+    p.add_argument(
+        "--n-startup-trials", type=int, default=5, help="random trials before the sampler and pruner start"
+    )
+    p.add_argument("--sampler", choices=SAMPLERS, default="tpe", help="tpe (default), random or cmaes")
+    p.add_argument("--pruner", choices=PRUNERS, default="median", help="median (default), halving or none")
+    p.add_argument(
+        "--n-evaluations", type=int, default=10, help="greedy evaluations per trial (evenly spaced)"
+    )
+    p.add_argument("--eval-episodes", type=int, default=5, help="greedy episodes per evaluation")
+    p.add_argument(
+        "--last-evaluations", type=int, default=3, help="the objective averages this many last evaluations"
+    )
+    p.add_argument(
+        "--metric", default="reward", help="reward (team reward, default) or a metric such as success"
+    )
+    p.add_argument("--study-name", default="study", help="the study's name (default: study)")
+    p.add_argument(
+        "--storage",
+        default=None,
+        help="Optuna storage: an RDB URL (sqlite:///x.db, postgresql://...), journal:PATH or a .log file "
+        "(journal), or a .db file (default: study.db in the search folder)",
+    )
+    p.add_argument("--n-jobs", type=int, default=1, help="trials run in parallel threads of this worker")
+    p.add_argument("--seed", type=int, default=-1, help="sampler and training seed (-1: draw one)")
+    p.add_argument("-f", "--log-folder", default="logs", help="log folder (default: logs)")
+    p.add_argument(
+        "--hyperparams", nargs="+", default=None, metavar="KEY:VALUE", help="keys fixed, not searched"
+    )
+    p.add_argument("-conf", "--conf-file", default=None, help="YAML file instead of zoo_configs/<algo>.yml")
+    p.add_argument("--device", default="auto", help="torch device (auto, cpu, cuda)")
+    p.add_argument(
+        "--verbose",
+        type=int,
+        default=1,
+        help="0 the summary only, 1 also a line per trial, 2 also Optuna's logs",
+    )
+    p.set_defaults(func=optimize_command)
+
+
+def _add_sweep(sub: Any) -> None:
+    p = sub.add_parser(
+        "sweep",
+        help="a grid of train runs (algos x envs x seeds) as Ray tasks, on this machine or a Ray cluster",
+        description="Train every cell of --algos x --envs x --seeds as a Ray task, one CPU and one ordinary "
+        "run folder per run. A run whose worker dies is retried from its last checkpoint; running the same "
+        "command again skips complete runs and resumes the others. Ends with `report` over -f. Needs Ray: "
+        "pip install 'sb3-mqf[distributed]'.",
+    )
+    p.add_argument("--algos", nargs="+", required=True, help=f"algorithms: {', '.join(ALGOS)}")
+    p.add_argument("--envs", nargs="+", required=True, help="env ids")
+    p.add_argument("--seeds", type=int, nargs="+", required=True, help="seeds, one run per cell each")
+    p.add_argument("-n", "--n-timesteps", type=int, default=None, help="budget in env steps (as train)")
+    p.add_argument("-f", "--log-folder", default="logs", help="log folder (default: logs)")
+    p.add_argument(
+        "--hyperparams", nargs="+", default=None, metavar="KEY:VALUE", help="override YAML keys (as train)"
+    )
+    p.add_argument(
+        "--address",
+        default=None,
+        metavar="HOST:PORT",
+        help="join the Ray cluster of this head node (`ray start --head`; 'auto': the one on this "
+        "machine); default: a local Ray of this machine's CPUs",
+    )
+    p.add_argument("--num-cpus", type=int, default=None, help="CPUs of the local Ray (default: all)")
+    p.add_argument(
+        "--max-retries",
+        type=int,
+        default=DEFAULT_MAX_RETRIES,
+        help=f"retries of a run whose worker died (default {DEFAULT_MAX_RETRIES})",
+    )
+    p.add_argument(
+        "--eval-freq", type=int, default=10_000, help="evaluate every N env steps (<= 0: at the end)"
+    )
+    p.add_argument("--eval-episodes", type=int, default=10, help="greedy test episodes per evaluation")
+    p.add_argument(
+        "--save-freq", type=int, default=None, help="checkpoint every N env steps (default: a tenth of -n)"
+    )
+    p.add_argument("--device", default="auto", help="torch device (auto, cpu, cuda)")
+    p.set_defaults(func=sweep_command)
+
+
 def _add_include_unfinished(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--include-unfinished",
@@ -222,12 +326,16 @@ def _add_include_unfinished(p: argparse.ArgumentParser) -> None:
 def build_parser() -> argparse.ArgumentParser:
     """The ``sb3-mqf`` parser with its four subcommands."""
     parser = _Parser(prog="sb3-mqf", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", metavar="{train,evaluate,plot,report}", parser_class=_Parser)
+    sub = parser.add_subparsers(
+        dest="command", metavar="{train,evaluate,plot,report,optimize,sweep}", parser_class=_Parser
+    )
     sub.required = True
     _add_train(sub)
     _add_evaluate(sub)
     _add_plot(sub)
     _add_report(sub)
+    _add_optimize(sub)
+    _add_sweep(sub)
     return parser
 
 

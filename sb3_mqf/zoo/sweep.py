@@ -1,0 +1,359 @@
+"""``sb3-mqf sweep``: a grid of ``train`` runs (algorithms x envs x seeds) as Ray tasks.
+
+Each grid cell (algorithm, env, seed, hyperparameters and budget) is one
+ordinary run folder ``<log_folder>/<algo>/<env>_<n>/``, trained by the same
+job as ``train`` (:func:`~sb3_mqf.zoo.job.run_job`), so a finished folder is
+what ``train`` writes. The driver allocates the folders before any task
+starts and writes each cell into its ``config.yml`` (``status: queued``); a
+re-launched sweep finds every cell's folder again by its config, skips the
+complete ones and resumes the others from their last checkpoint, so
+launching the same command again until it reports nothing left converges the
+grid to done.
+
+A task whose worker process or node dies is retried by Ray (``max_retries``);
+the retry continues from the run's last checkpoint, which the sweep's runs
+write every ``--save-freq`` env steps (default: a tenth of the budget), and
+takes over the dead worker's run lock (:mod:`~sb3_mqf.zoo.locks`). Errors of
+the run itself (a :class:`~sb3_mqf.zoo.errors.ZooError`, a crash of the
+training code) are not retried: they would happen again.
+
+Ray is an optional dependency (``pip install 'sb3-mqf[distributed]'``) and is
+imported only here, when a sweep starts.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import socket
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from sb3_mqf.zoo.build import check_buildable, prepare
+from sb3_mqf.zoo.checkpoints import resume_candidates
+from sb3_mqf.zoo.errors import ZooError
+from sb3_mqf.zoo.hyperparams import entry_key
+from sb3_mqf.zoo.job import INTERRUPTED, TrainJob, run_job
+from sb3_mqf.zoo.locks import lock_holder
+from sb3_mqf.zoo.run_folder import CONFIG, env_folder_name, load_config, write_config
+from sb3_mqf.zoo.runs import allocate_run_dirs, numbered_runs
+
+__all__ = ["Cell", "find_cell_run", "import_ray", "sweep", "sweep_command"]
+
+#: ``config.yml``'s ``status`` of a folder the driver allocated and no task has started yet.
+QUEUED = "queued"
+
+#: Default retries of a task whose worker died (Ray's ``max_retries``).
+DEFAULT_MAX_RETRIES = 3
+
+#: The optional dependency, as the error message names it.
+EXTRA = "pip install 'sb3-mqf[distributed]'"
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One grid cell: what makes a run folder the run of this cell."""
+
+    algo: str
+    env_id: str
+    seed: int
+
+    def __str__(self) -> str:
+        return f"{self.algo} on {self.env_id}, seed {self.seed}"
+
+
+def import_ray() -> Any:
+    """``import ray``, or one line naming the extra that installs it.
+
+    :raises ZooError: when Ray is not installed
+    """
+    try:
+        import ray
+    except ImportError:
+        raise ZooError(f"sweep needs Ray, which is not installed: {EXTRA}") from None
+    return ray
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Hyperparameters compared as ``config.yml`` stores them (a YAML round trip)."""
+    return yaml.safe_load(yaml.safe_dump(a)) == yaml.safe_load(yaml.safe_dump(b))
+
+
+def find_cell_run(log_folder: str | Path, cell: Cell, hyperparams: dict[str, Any]) -> Path | None:
+    """The run folder of ``cell`` with exactly these hyperparameters (budget included), if any.
+
+    Of several, a complete one wins, else the latest.
+    """
+    found: list[tuple[bool, Path]] = []
+    for _, path in numbered_runs(log_folder, cell.algo, cell.env_id):
+        if not (path / CONFIG).is_file():
+            continue
+        try:
+            config = load_config(path)
+        except ZooError:
+            continue
+        if (
+            config.get("algo") == cell.algo
+            and config.get("env") == cell.env_id
+            and config.get("seed") == cell.seed
+            and _same(config.get("hyperparams"), hyperparams)
+        ):
+            found.append((config.get("status") == "complete", path))
+    if not found:
+        return None
+    complete = [path for done, path in found if done]
+    return (complete or [path for _, path in found])[-1]
+
+
+def _queue(log_folder: str | Path, cell: Cell, hyperparams: dict[str, Any], conf_file: str) -> Path:
+    """A new run folder for ``cell``, its config naming the cell (``status: queued``)."""
+    (run_dir,) = allocate_run_dirs(log_folder, cell.algo, cell.env_id, 1)
+    write_config(
+        run_dir,
+        {
+            "algo": cell.algo,
+            "env": cell.env_id,
+            "env_folder": env_folder_name(cell.env_id),
+            "seed": cell.seed,
+            "run": run_dir.name.rsplit("_", 1)[-1],
+            "conf_file": conf_file,
+            "hyperparams": hyperparams,
+            "status": QUEUED,
+        },
+    )
+    return run_dir
+
+
+def _run_cell(job: TrainJob) -> dict[str, Any]:
+    """The Ray task of one cell: train the run, or continue it from its last checkpoint.
+
+    A retry after a dead worker finds the checkpoint the worker wrote and the
+    lock it left (whose process no longer exists, so it is taken over).
+    """
+    start = time.monotonic()
+    holder = lock_holder(job.run_dir)
+    if holder is not None:  # checked first: a new run's job removes its folder on errors
+        return _result(2, f"{job.run_dir} is in use: process {holder} holds its lock", None, False, start)
+    resume = bool(resume_candidates(job.run_dir))
+    try:
+        code, message = run_job(job, resume=resume), None
+    except ZooError as exc:
+        code, message = 2, str(exc)
+    except KeyboardInterrupt:
+        code, message = INTERRUPTED, "interrupted"
+    return _result(code, message, job.run_dir, resume, start)
+
+
+def _result(
+    code: int, message: str | None, run_dir: str | None, resumed: bool, start: float
+) -> dict[str, Any]:
+    """What a task reports back: its exit code and message, and the run's status and budget."""
+    status, steps = None, None
+    if run_dir is not None:
+        try:
+            config = load_config(run_dir)
+            status = config.get("status")
+            steps = config.get("timesteps", {}).get("env_steps", {}).get("n_timesteps")
+        except ZooError:
+            status = "removed"
+    return {
+        "code": code,
+        "message": message,
+        "status": status,
+        "resumed": resumed,
+        "env_steps": steps,
+        "seconds": time.monotonic() - start,
+        "host": socket.gethostname(),
+        "pid": os.getpid(),
+    }
+
+
+def _check_address(address: str) -> None:
+    """Refuse an address where nothing listens, in one line (Ray itself would retry for a while)."""
+    if address in ("auto", "local") or "://" in address:
+        return
+    host, sep, port = address.rpartition(":")
+    if not sep or not host or not port.isdigit():
+        raise ZooError(f"--address {address}: expected HOST:PORT of a Ray head node (ray start --head)")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=5).close()
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise ZooError(
+            f"--address {address}: no Ray cluster reachable there ({reason}); start its head node with "
+            "`ray start --head`, or leave --address out to run on this machine"
+        ) from None
+
+
+def _connect(ray: Any, address: str | None, num_cpus: int | None) -> bool:
+    """Join the cluster at ``address`` or start a local Ray; ``True`` when this call started it.
+
+    A Ray already initialised in this process (an embedding program, the tests) is used as it is.
+    """
+    if ray.is_initialized():
+        return False
+    if address is not None:
+        _check_address(address)
+    kwargs: dict[str, Any] = {"log_to_driver": False, "logging_level": "WARNING"}
+    if address is None:  # "local": a new Ray, never one that `ray start` left running here
+        kwargs["num_cpus"] = num_cpus
+    try:
+        ray.init(address=address or "local", **kwargs)
+    except (ConnectionError, RuntimeError, ValueError, TimeoutError) as exc:
+        text = " ".join(str(exc).split()) or type(exc).__name__
+        where = f"--address {address}" if address is not None else "local Ray"
+        raise ZooError(f"{where}: cannot connect ({text[:300]})") from None
+    return True
+
+
+def _cell_jobs(args: Any, command: str) -> tuple[list[tuple[Cell, TrainJob]], list[tuple[Cell, Path]]]:
+    """Every cell's job (allocating the folders of new cells), and the cells already complete.
+
+    Everything is checked (hyperparameters, buildable models) before any folder is created.
+    """
+    prepared = {}
+    for algo, env_id in itertools.product(args.algos, args.envs):
+        hyperparams, path = prepare(algo, env_id, args.hyperparams, None, args.n_timesteps)
+        check_buildable(algo, env_id, hyperparams, args.device)
+        prepared[(algo, env_id)] = hyperparams, path
+    log_folder = Path(args.log_folder).resolve()  # workers on other hosts and folders read it too
+    todo: list[tuple[Cell, TrainJob]] = []
+    done: list[tuple[Cell, Path]] = []
+    for algo, env_id in itertools.product(args.algos, args.envs):
+        hyperparams, path = prepared[(algo, env_id)]
+        budget = int(hyperparams["n_timesteps"])
+        save_freq = args.save_freq if args.save_freq is not None else max(1, budget // 10)
+        for seed in args.seeds:
+            cell = Cell(algo, env_id, seed)
+            run_dir = find_cell_run(log_folder, cell, hyperparams)
+            if run_dir is not None and load_config(run_dir).get("status") == "complete":
+                done.append((cell, run_dir))
+                continue
+            if run_dir is None:
+                run_dir = _queue(log_folder, cell, hyperparams, str(path))
+            job = TrainJob(
+                algo=algo,
+                env_id=env_id,
+                seed=seed,
+                run_dir=str(run_dir),
+                hyperparams=dict(hyperparams),
+                conf_file=str(path),
+                conf_entry=entry_key(algo, env_id),
+                eval_freq=args.eval_freq,
+                eval_episodes=args.eval_episodes,
+                save_freq=save_freq,
+                device=args.device,
+                verbose=0,
+                n_threads=1,  # one CPU per run
+                command=command,
+                callbacks=list(getattr(args, "callbacks", None) or []),
+            )
+            todo.append((cell, job))
+    return todo, done
+
+
+def sweep(args: Any) -> int:
+    """Run ``sb3-mqf sweep`` from parsed arguments: 0 when every cell is complete, else 1."""
+    from tqdm import tqdm
+
+    command = "sb3-mqf sweep " + " ".join(args.argv) if getattr(args, "argv", None) else "sb3-mqf sweep"
+    ray = import_ray()
+    todo, done = _cell_jobs(args, command)
+    total = len(todo) + len(done)
+    for cell, run_dir in done:
+        print(f"complete: {cell}: {run_dir}")
+    if not todo:
+        print(f"sweep: all {total} runs complete, nothing to do")
+        return _report(args, 0)
+    started = _connect(ray, args.address, args.num_cpus)
+    failed: list[str] = []
+    try:
+        task = ray.remote(_run_cell).options(
+            num_cpus=1, max_retries=args.max_retries, retry_exceptions=False, name="sb3-mqf-run"
+        )
+        pending = {task.remote(job): (cell, job) for cell, job in todo}
+        print(f"sweep: {len(done)} of {total} runs complete, {len(pending)} submitted")
+        with tqdm(total=total, initial=len(done), unit="run", file=sys.stderr, disable=None) as bar:
+            while pending:
+                (ref,), _ = ray.wait(list(pending), num_returns=1)
+                cell, job = pending.pop(ref)
+                try:
+                    result = ray.get(ref)
+                except ray.exceptions.RayError as exc:
+                    line = " ".join(str(exc).split())[:300]
+                    result = {"code": 1, "message": f"{type(exc).__name__}: {line}", "status": None}
+                bar.write(_line(cell, job, result))
+                if result["code"] != 0 or result["status"] != "complete":
+                    failed.append(job.run_dir)
+                bar.update(1)
+    except KeyboardInterrupt:
+        print(
+            "\nsweep interrupted: run the same command again to resume the unfinished runs",
+            file=sys.stderr,
+        )
+        return INTERRUPTED
+    finally:
+        if started:
+            ray.shutdown()
+    if failed:
+        print(
+            f"sweep: {len(failed)} of {total} runs did not finish ({', '.join(failed)}); run the same "
+            "command again to resume them",
+            file=sys.stderr,
+        )
+    else:
+        print(f"sweep: all {total} runs complete")
+    return _report(args, 1 if failed else 0)
+
+
+def _line(cell: Cell, job: TrainJob, result: dict[str, Any]) -> str:
+    """One line for a finished task."""
+    if result["code"] == 0 and result["status"] == "complete":
+        how = " (resumed from its checkpoint)" if result.get("resumed") else ""
+        return (
+            f"done: {cell}: {job.run_dir}, {result['env_steps']} env steps in {result['seconds']:.0f} s "
+            f"on {result['host']}{how}"
+        )
+    return f"failed: {cell}: {job.run_dir}: {result['message'] or 'status ' + str(result['status'])}"
+
+
+def _report(args: Any, code: int) -> int:
+    """``sb3-mqf report`` over the sweep's log folder (its problems are one line, not a failure)."""
+    from argparse import Namespace
+
+    from sb3_mqf.zoo.report import report_command
+
+    report = Namespace(
+        log_folder=args.log_folder, paper=False, table="all", env=None, output=None, include_unfinished=False
+    )
+    try:
+        report_command(report)
+    except ZooError as exc:
+        print(f"sb3-mqf sweep: report: {exc}", file=sys.stderr)
+    return code
+
+
+def sweep_command(args: Any) -> int:
+    """Check ``sb3-mqf sweep``'s arguments, then run it."""
+    for flag, values in (("--algos", args.algos), ("--envs", args.envs), ("--seeds", args.seeds)):
+        if len(set(values)) != len(values):
+            raise ZooError(f"{flag} lists a value twice: {' '.join(map(str, values))}")
+    if any(seed < 0 for seed in args.seeds):
+        raise ZooError(f"--seeds must be >= 0 (a sweep's cells need fixed seeds), got {args.seeds}")
+    if args.eval_episodes < 1:
+        raise ZooError(f"--eval-episodes must be >= 1, got {args.eval_episodes}")
+    if args.save_freq is not None and args.save_freq <= 0:
+        raise ZooError(f"--save-freq must be positive, got {args.save_freq}")
+    if args.max_retries < 0:
+        raise ZooError(f"--max-retries must be >= 0, got {args.max_retries}")
+    if args.num_cpus is not None:
+        if args.num_cpus < 1:
+            raise ZooError(f"--num-cpus must be >= 1, got {args.num_cpus}")
+        if args.address is not None:
+            raise ZooError("--num-cpus sizes the local Ray; a cluster's nodes set theirs in `ray start`")
+    return sweep(args)

@@ -1,0 +1,247 @@
+"""``sb3-mqf sweep``: a grid of tiny runs as Ray tasks, on a local Ray and on a ``ray start --head`` node.
+
+A worker is killed mid-run (SIGKILL of its own process, after its first
+checkpoint): Ray retries the task, which takes over the dead worker's run lock
+and resumes from the checkpoint. With ``--max-retries 0`` the run stays
+unfinished, and launching the same sweep again resumes it; a third launch
+repeats nothing.
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+from stable_baselines3.common.callbacks import BaseCallback
+from test_zoo import ENV, TINY
+
+from sb3_mqf.zoo.cli import main
+from sb3_mqf.zoo.locks import LOCK
+
+ray = pytest.importorskip("ray")
+
+BUDGET = 300
+#: 2 algorithms x 2 seeds: 4 runs; checkpoints every 30 env steps (the default, a tenth of -n).
+SWEEP = [
+    "sweep",
+    "--algos",
+    "mqf",
+    "iqf",
+    "--envs",
+    ENV,
+    "--seeds",
+    "0",
+    "1",
+    "-n",
+    str(BUDGET),
+    "--eval-freq",
+    "150",
+    "--eval-episodes",
+    "2",
+    "--hyperparams",
+    *TINY,
+]
+RAY_BIN = Path(sys.executable).with_name("ray")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _ray_environment():
+    """Ray on loopback only, a token of this module's (nothing written to ~/.ray), no usage stats."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("RAY_USAGE_STATS_ENABLED", "0")
+        mp.setenv("RAY_AUTH_TOKEN", secrets.token_hex(32))
+        # 127.0.0.1 stays 127.0.0.1 (Ray replaces it by the host's address, where nothing listens):
+        # the variable for the head node's processes, the constant it set for this process's Ray.
+        mp.setenv("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+        mp.setattr(ray._private.ray_constants, "ENABLE_RAY_CLUSTER", False)
+        yield
+
+
+@pytest.fixture
+def short_tmp():
+    """A short folder for Ray's sessions (its socket paths must stay under 108 characters)."""
+    path = Path(tempfile.mkdtemp(prefix="sbr", dir="/tmp"))
+    yield path
+    shutil.rmtree(path, ignore_errors=True)
+
+
+def _killer(log_folder: Path, marker: Path) -> BaseCallback:
+    """A callback that kills its own worker process (SIGKILL) once in the whole sweep, after its
+    run's first checkpoint, half way through; ``marker`` records which run it was.
+
+    A class defined here, in a function, is pickled by value, so Ray workers need not import tests/.
+    """
+
+    class KillWorkerOnce(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.n_calls < BUDGET // 2 or marker.exists():
+                return True
+            mine = [
+                lock.parent
+                for lock in log_folder.rglob(LOCK)
+                if lock.read_text().split()[:1] == [str(os.getpid())]
+            ]
+            if mine and (mine[0] / "checkpoint.zip").is_file():
+                try:
+                    fd = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+                except FileExistsError:
+                    return True
+                os.write(fd, str(mine[0]).encode())
+                os.close(fd)
+                os.kill(os.getpid(), signal.SIGKILL)
+            return True
+
+    return KillWorkerOnce()
+
+
+def _configs(log_folder: Path) -> dict[Path, dict]:
+    return {p.parent: yaml.safe_load(p.read_text()) for p in sorted(log_folder.rglob("config.yml"))}
+
+
+def _mtimes(log_folder: Path) -> dict[Path, int]:
+    return {p: p.stat().st_mtime_ns for p in log_folder.rglob("*") if p.is_file()}
+
+
+def _check_converged(log_folder: Path, killed: Path) -> None:
+    configs = _configs(log_folder)
+    assert len(configs) == 4
+    assert {(c["algo"], c["seed"]) for c in configs.values()} == {
+        (a, s) for a in ("mqf", "iqf") for s in (0, 1)
+    }
+    assert all(c["status"] == "complete" for c in configs.values())
+    assert not list(log_folder.rglob(LOCK))  # the dead worker's lock was taken over and released
+    # Only the killed run was resumed, from a checkpoint before its end.
+    resumed = {run: c["resumed"] for run, c in configs.items() if "resumed" in c}
+    assert list(resumed) == [killed]
+    assert 0 < resumed[killed][-1]["from_env_steps"] < BUDGET
+    assert resumed[killed][-1]["from_env_steps"] % (BUDGET // 10) == 0
+
+
+def _rerun_repeats_nothing(log_folder: Path, extra: list[str], capsys) -> None:
+    before = _mtimes(log_folder)
+    assert main([*SWEEP, "-f", str(log_folder), *extra]) == 0
+    out = capsys.readouterr().out
+    assert "all 4 runs complete, nothing to do" in out and out.count("complete: ") == 4
+    assert _mtimes(log_folder) == before
+
+
+def test_unreachable_address_is_one_line(tmp_path, capsys):
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]  # closed again: nothing listens there
+    with pytest.raises(SystemExit) as exc:
+        main([*SWEEP, "-f", str(tmp_path / "logs"), "--address", f"127.0.0.1:{port}"])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2
+    assert err.count("\n") == 1 and err.startswith(f"sb3-mqf sweep: error: --address 127.0.0.1:{port}: ")
+    assert not ray.is_initialized()
+
+
+def test_sweep_on_a_local_ray_resumes_an_unfinished_run_when_relaunched(tmp_path, short_tmp, capsys):
+    logs = tmp_path / "logs"
+    marker = tmp_path / "killed"
+    ray.init(
+        num_cpus=2,
+        object_store_memory=80 * 2**20,
+        include_dashboard=False,
+        log_to_driver=False,
+        _temp_dir=str(short_tmp),
+    )
+    try:
+        # No retries: the killed run stays unfinished and the sweep says so.
+        code = main([*SWEEP, "-f", str(logs), "--max-retries", "0"], callbacks=[_killer(logs, marker)])
+        out = capsys.readouterr()
+        killed = Path(marker.read_text())
+        assert code == 1
+        assert out.out.count("done: ") == 3 and out.out.count("failed: ") == 1
+        assert "failed: mqf" in out.out or "failed: iqf" in out.out
+        assert str(killed) in out.out
+        assert "1 of 4 runs did not finish" in out.err
+        config = yaml.safe_load((killed / "config.yml").read_text())
+        assert config["status"] == "running" and (killed / "checkpoint.zip").is_file()
+
+        # The same sweep again: only that run, resumed from its checkpoint, in its own folder.
+        assert main([*SWEEP, "-f", str(logs)]) == 0
+        out = capsys.readouterr().out
+        assert "sweep: 3 of 4 runs complete, 1 submitted" in out
+        assert f"{killed}, {BUDGET} env steps" in out and "resumed from its checkpoint" in out
+        _check_converged(logs, killed)
+
+        _rerun_repeats_nothing(logs, [], capsys)
+    finally:
+        ray.shutdown()
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_sweep_on_a_head_node_retries_a_dead_worker(tmp_path, short_tmp, capsys):
+    assert RAY_BIN.is_file()
+    port = _free_port()
+    head = subprocess.Popen(
+        [
+            str(RAY_BIN),
+            "start",
+            "--head",
+            "--node-ip-address",
+            "127.0.0.1",
+            "--port",
+            str(port),
+            "--num-cpus",
+            "2",
+            "--include-dashboard",
+            "false",
+            "--object-store-memory",
+            str(80 * 2**20),
+            "--temp-dir",
+            str(short_tmp),
+            "--disable-usage-stats",
+            "--block",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        cwd=tmp_path,
+        start_new_session=True,  # its own process group, stopped as one below
+    )
+    try:
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=1).close()
+                break
+            except OSError:
+                assert head.poll() is None and time.monotonic() < deadline, "the head node did not start"
+                time.sleep(0.5)
+        logs = tmp_path / "logs"
+        marker = tmp_path / "killed"
+        address = ["--address", f"127.0.0.1:{port}"]
+        code = main([*SWEEP, "-f", str(logs), *address], callbacks=[_killer(logs, marker)])
+        out = capsys.readouterr().out
+        killed = Path(marker.read_text())
+        assert code == 0, out
+        assert out.count("done: ") == 4 and "failed: " not in out
+        assert f"{killed}, {BUDGET} env steps" in out and "resumed from its checkpoint" in out
+        _check_converged(logs, killed)
+        assert not ray.is_initialized()  # the sweep disconnected
+
+        _rerun_repeats_nothing(logs, address, capsys)
+    finally:
+        os.killpg(head.pid, signal.SIGTERM)
+        try:
+            head.wait(15)
+        except subprocess.TimeoutExpired:
+            os.killpg(head.pid, signal.SIGKILL)
+            head.wait(15)
