@@ -173,6 +173,11 @@ def evaluate_command(args: Any) -> int:
         raise ZooError("evaluate needs a run folder, or --algo and --env (with -f and --exp-id)")
     if args.n_episodes < 1 or args.n_envs < 1:
         raise ZooError("--n-episodes and --n-envs must be >= 1")
+    import torch
+
+    # Acting on a few env copies is a batch of a few rows: extra threads only add synchronisation
+    # (5x slower on a loaded 2-core machine).
+    torch.set_num_threads(1)
     config = load_config(run_dir)
     load_checkpoint, load_best = getattr(args, "load_checkpoint", None), getattr(args, "load_best", False)
     model_name = choose_model(run_dir, config, args.checkpoint, load_checkpoint, load_best)
