@@ -7,7 +7,7 @@ import torch as th
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sb3_mqf.common.mixers import QMixMixer, VDNMixer, make_mixer
+from sb3_mqf.common.mixers import QMixMixer, RunningStateNorm, VDNMixer, make_mixer
 
 dims = st.fixed_dictionaries(
     {
@@ -100,3 +100,48 @@ def test_bad_inputs():
         mixer(th.zeros(5, 2), None)
     with pytest.raises(ValueError, match="n_agents=2"):
         VDNMixer(2)(th.zeros(5))
+
+
+def test_running_state_norm_matches_the_stream_and_standardises():
+    gen = th.Generator().manual_seed(0)
+    mu, sigma = th.tensor([0.0, -3.0, 10.0]), th.tensor([1.0, 0.5, 4.0])
+    batches = [mu + sigma * th.randn(n, 3, generator=gen) for n in (1, 7, 512, 100, 2000)]
+    norm = RunningStateNorm(3, clip=10.0)
+    for batch in batches:
+        norm.update(batch)
+    stream = th.cat(batches).double()
+    assert norm.count.item() == pytest.approx(len(stream), abs=1e-3)
+    assert th.allclose(norm.mean, stream.mean(0), atol=1e-6)
+    assert th.allclose(norm.var, stream.var(0, unbiased=False), rtol=1e-4)
+    standardised = norm(stream.float())
+    assert standardised.dtype == th.float32
+    assert th.allclose(standardised.mean(0), th.zeros(3), atol=1e-3)
+    assert th.allclose(standardised.std(0, unbiased=False), th.ones(3), atol=1e-3)
+
+
+def test_running_state_norm_clips_scales_and_starts_as_identity():
+    norm = RunningStateNorm(2, clip=5.0)
+    states = th.tensor([[0.5, -2.0], [100.0, -100.0]])
+    assert th.allclose(norm(states), th.tensor([[0.5, -2.0], [5.0, -5.0]]), atol=1e-6)
+    assert set(norm.state_dict()) == {"mean", "var", "count"}
+    scaled = RunningStateNorm(2, clip=5.0, scale=0.1)
+    assert th.allclose(scaled(states), 0.1 * norm(states))
+    with pytest.raises(ValueError, match="scale"):
+        RunningStateNorm(2, scale=0.0)
+    with pytest.raises(ValueError, match="state_dim"):
+        RunningStateNorm(0)
+    with pytest.raises(ValueError, match="clip"):
+        RunningStateNorm(2, clip=0.0)
+
+
+@settings(max_examples=20, deadline=None)
+@given(dims)
+def test_qmix_on_standardised_states_stays_monotonic(d):
+    qs, states = random_inputs(d["n_agents"], d["state_dim"], d["batch"], d["seed"], scale=10.0)
+    th.manual_seed(d["seed"])
+    norm = RunningStateNorm(d["state_dim"])
+    norm.update(states)
+    mixer = QMixMixer(d["n_agents"], d["state_dim"])
+    qs.requires_grad_(True)
+    mixer(qs, norm(states)).sum().backward()
+    assert (qs.grad >= 0).all()

@@ -141,3 +141,96 @@ def test_iqf_uses_each_agents_own_terminal_flag():
 def test_train_freq_in_episodes_is_refused_on_agents_layout():
     with pytest.raises(ValueError, match=r"train_freq=\(1, 'episode'\).*counts one episode per agent"):
         MQF("MlpQFunctional", make_vec_env(spread), train_freq=(1, "episode"))
+
+
+def test_state_normalisation_defaults_on_for_qmix_only():
+    env = make_vec_env(TeamQuadraticGame, n_envs=2, seed=0)
+    kwargs = dict(learning_starts=10, batch_size=8, policy_kwargs=dict(net_arch=[8]))
+    assert MQF("MlpQFunctional", env, mixer="qmix", **kwargs).policy.state_norm is not None
+    assert MQF("MlpQFunctional", env, mixer="vdn", **kwargs).policy.state_norm is None
+    assert MQF("MlpQFunctional", env, mixer="qmix", normalize_state=False, **kwargs).policy.state_norm is None
+
+
+def test_state_statistics_update_in_training_only_and_are_saved(tmp_path):
+    model = MQF(
+        "MlpQFunctional",
+        "LandmarkCapture-2A2L-v0",
+        mixer="qmix",
+        learning_starts=20,
+        batch_size=16,
+        buffer_size=500,
+        policy_kwargs=dict(net_arch=[8], n_action_samples=8),
+        seed=0,
+    )
+    norm = model.policy.state_norm
+    model.learn(100)  # 50 environment steps, 40 gradient steps of 16 states
+    assert norm.count.item() == pytest.approx(16 * 40, abs=1e-3)
+    assert (norm.var != 1.0).all() and (norm.mean != 0.0).any()
+    stats = {k: v.clone() for k, v in norm.state_dict().items()}
+    obs = model.env.reset()
+    model.predict(obs, deterministic=True)
+    model.policy.set_training_mode(False)
+    model._predictions_and_targets(model._agent_batch(model.replay_buffer.sample(16)))
+    assert all(th.equal(stats[k], v) for k, v in norm.state_dict().items())
+    model.train(gradient_steps=1, batch_size=16)
+    assert norm.count.item() == pytest.approx(16 * 41, abs=1e-3)
+    stats = {k: v.clone() for k, v in norm.state_dict().items()}
+    model.save(tmp_path / "model.zip")
+    loaded = MQF.load(tmp_path / "model.zip")
+    assert loaded.policy.state_norm is not None
+    assert all(th.equal(stats[k], v) for k, v in loaded.policy.state_norm.state_dict().items())
+    states = th.randn(4, model.policy.state_dim)
+    agent_qs = th.randn(4, 1, model.n_agents)
+    with th.no_grad():
+        assert th.allclose(model.policy.mix(agent_qs, states), loaded.policy.mix(agent_qs, states))
+
+
+def _targets_equal(model) -> bool:
+    pairs = [(model.policy.q_net, model.policy.q_net_target)]
+    if isinstance(model, MQF):
+        pairs.append((model.policy.mixer, model.policy.mixer_target))
+    return all(
+        th.equal(a, b)
+        for online, target in pairs
+        for a, b in zip(online.parameters(), target.parameters(), strict=True)
+    )
+
+
+@pytest.mark.parametrize("cls,kwargs", [(IQF, {}), (MQF, dict(mixer="qmix"))])
+def test_hard_target_update_every_interval(cls, kwargs):
+    env = make_vec_env(TeamQuadraticGame, n_envs=2, seed=0)
+    model = cls(
+        "MlpQFunctional",
+        env,
+        learning_starts=10,
+        batch_size=8,
+        target_update_interval=5,
+        policy_kwargs=dict(net_arch=[8]),
+        seed=0,
+        **kwargs,
+    )
+    copies = []
+    original = model._update_targets
+
+    def record(tau):
+        copies.append((model.num_timesteps // model.n_envs, tau))
+        original(tau)
+
+    model._update_targets = record
+    model.learn(4 * 12)  # 12 VecEnv steps (2 copies x 2 agents each)
+    assert copies == [(5, 1.0), (10, 1.0)]  # no soft updates after the gradient steps
+    assert not _targets_equal(model)  # gradient steps since the copy at step 10
+    model.num_timesteps = 15 * model.n_envs
+    model._on_step()
+    assert _targets_equal(model)
+    model.train(gradient_steps=1, batch_size=8)
+    model.num_timesteps += model.n_envs
+    model._on_step()
+    assert not _targets_equal(model)
+
+
+def test_target_update_interval_is_checked():
+    env = make_vec_env(TeamQuadraticGame, n_envs=2, seed=0)
+    for bad in (0, -3, 2.5, True):
+        with pytest.raises(ValueError, match="target_update_interval"):
+            MQF("MlpQFunctional", env, target_update_interval=bad, policy_kwargs=dict(net_arch=[8]))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ast
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -325,7 +326,7 @@ def test_tensorboard_is_in_the_dev_extra():
     tomllib = pytest.importorskip("tomllib")
     extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["optional-dependencies"]
     assert any(req.startswith("tensorboard") for req in extras["dev"])
-    assert '-e ".[dev]"' in (ROOT / "scripts" / "setup.sh").read_text()
+    assert re.search(r'-e "\.\[dev[],]', (ROOT / "scripts" / "setup.sh").read_text())
 
 
 def test_tensorboard_missing_is_one_line(tmp_path, monkeypatch, capsys):

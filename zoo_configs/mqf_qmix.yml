@@ -6,7 +6,10 @@
 # sampling, one update (gradient step) every steps_per_update (= train_freq) steps.
 # e-greedy: the appendix gives no schedule; we use DQN's (1.0 -> 0.05 over the first 10%).
 # gaussian: N(0, 0.1) noise on the greedy action (the paper's Algorithm 1), epsilon off.
-# QMIX's mixing network uses the mixer's defaults (mixer_kwargs, not in the paper).
+# QMIX's mixing network uses the mixer's defaults (mixer_kwargs, not in the paper); its
+# global state (the concatenated observations) is standardised with running statistics
+# (MQF's normalize_state, on by default for QMIX; normalize_state: false turns it off).
+# mqf_qmix_pymarl.yml: the same with pymarl's optimiser and target-update recipe.
 #
 # Counting convention: n_timesteps, learning_starts and buffer_size count
 # ENVIRONMENT steps (one step of all agents), as the paper reports them; so do

@@ -10,6 +10,12 @@ The global state the mixers condition on is the concatenation of all agents'
 observations of the copy (``observations.reshape(B, -1)`` of a
 :class:`~sb3_mqf.common.buffers.JointReplayBufferSamples` batch): the replay
 buffer stores observations only, not the env's ``state()``. VDN ignores it.
+The landmark and walker worlds have no walls, so these observations are far from
+standardised (components of standard deviation up to about 2, magnitudes up to
+about 10); QMIX's hypernetworks turn such states into large weights
+``|W1(s)|``, ``|w2(s)|`` that inflate ``Q_tot``. :class:`RunningStateNorm`
+standardises the state with running statistics before the mixer reads it (on
+by default for QMIX, see :class:`~sb3_mqf.mqf.mqf.MQF`).
 """
 
 from __future__ import annotations
@@ -110,6 +116,67 @@ class QMixMixer(nn.Module):
         hidden = F.elu(th.einsum("...n,...ne->...e", agent_qs, w1) + self.hyper_b1(states))
         w2 = th.abs(self.hyper_w2(states))
         return (hidden * w2).sum(dim=-1, keepdim=True) + self.hyper_v(states)
+
+
+class RunningStateNorm(nn.Module):
+    """Standardise global states with a running mean and variance, then clip.
+
+    ``forward(s) = scale * clip((s - mean) / sqrt(var + 1e-8), -clip, clip)``. The
+    statistics are buffers (saved with the policy's ``state_dict``) and change
+    only through :meth:`update`, which merges a batch with Chan et al.'s parallel
+    algorithm (as SB3's ``RunningMeanStd``); evaluation never calls it.
+
+    :param state_dim: size of the states
+    :param clip: bound of the standardised components
+    :param scale: factor applied after clipping (below 1: QMIX's hypernetworks start near
+        their biases, with a mixing gain ``dQ_tot / dQ_i`` well below 1)
+    :param epsilon: initial count, so that the first batch dominates the
+        initial statistics (mean 0, variance 1)
+    """
+
+    def __init__(self, state_dim: int, clip: float = 5.0, scale: float = 1.0, epsilon: float = 1e-4):
+        super().__init__()
+        if state_dim < 1:
+            raise ValueError(f"state_dim must be >= 1, got {state_dim}")
+        if not clip > 0:
+            raise ValueError(f"clip must be > 0, got {clip}")
+        if not scale > 0:
+            raise ValueError(f"scale must be > 0, got {scale}")
+        self.state_dim = state_dim
+        self.clip = float(clip)
+        self.scale = float(scale)
+        self.register_buffer("mean", th.zeros(state_dim, dtype=th.float64))
+        self.register_buffer("var", th.ones(state_dim, dtype=th.float64))
+        self.register_buffer("count", th.tensor(float(epsilon), dtype=th.float64))
+
+    @th.no_grad()
+    def update(self, states: th.Tensor) -> None:
+        """Merge a batch of states ``[..., state_dim]`` into the running statistics."""
+        batch = states.detach().reshape(-1, self.state_dim).to(th.float64)
+        if batch.shape[0] == 0:
+            return
+        batch_mean = batch.mean(dim=0)
+        batch_var = batch.var(dim=0, unbiased=False)
+        batch_count = batch.shape[0]
+        delta = batch_mean - self.mean
+        total = self.count + batch_count
+        m2 = (
+            self.var * self.count
+            + batch_var * batch_count
+            + delta.square() * self.count * batch_count / total
+        )
+        self.mean += delta * batch_count / total
+        self.var.copy_(m2 / total)
+        self.count.copy_(total)
+
+    def forward(self, states: th.Tensor) -> th.Tensor:
+        """Standardised, clipped states, in the dtype of ``states``."""
+        mean = self.mean.to(states.dtype)
+        std = th.sqrt(self.var + 1e-8).to(states.dtype)
+        return self.scale * th.clamp((states - mean) / std, -self.clip, self.clip)
+
+    def extra_repr(self) -> str:
+        return f"state_dim={self.state_dim}, clip={self.clip}, scale={self.scale}"
 
 
 MIXERS: dict[str, type[nn.Module]] = {"vdn": VDNMixer, "qmix": QMixMixer}

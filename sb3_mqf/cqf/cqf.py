@@ -38,6 +38,8 @@ class CQF(QF):
     :param learning_starts: uniformly random steps before learning starts
     :param batch_size: minibatch size
     :param tau: soft target update coefficient, applied after every gradient step
+    :param target_update_interval: ``None``: soft updates; an int: copy the online network onto
+        the target every that many VecEnv steps (see :class:`~sb3_mqf.qf.qf.QF`)
     :param gamma: discount factor
     :param train_freq: update the model every ``train_freq`` steps (or ``(n, "episode")``)
     :param gradient_steps: gradient steps per update (-1: as many as environment steps collected)
@@ -72,6 +74,7 @@ class CQF(QF):
         learning_starts: int = 10_000,
         batch_size: int = 512,
         tau: float = 0.005,
+        target_update_interval: int | None = None,
         gamma: float = 0.99,
         train_freq: int | tuple[int, str] = 1,
         gradient_steps: int = 1,
@@ -102,6 +105,7 @@ class CQF(QF):
             learning_starts=learning_starts,
             batch_size=batch_size,
             tau=tau,
+            target_update_interval=target_update_interval,
             gamma=gamma,
             train_freq=train_freq,
             gradient_steps=gradient_steps,

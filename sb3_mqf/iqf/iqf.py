@@ -34,6 +34,8 @@ class IQF(QF):
     :param env: an agents-layout VecEnv (``make_vec_env(id, layout="agents")``) or a scenario id
     :param share_parameters: one coefficient network for all agents (default), or one per agent
     :param agent_id: append a one-hot agent id to each agent's observation
+    :param target_update_interval: ``None``: soft updates; an int: copy the online networks onto
+        the targets every that many VecEnv steps, i.e. environment steps of each copy
 
     Timesteps count agent transitions, ``train_freq`` and ``gradient_steps`` environment steps
     (:func:`~sb3_mqf.common.utils.indices_per_copy`). SB3 also counts an episode per agent,
@@ -51,6 +53,7 @@ class IQF(QF):
         learning_starts: int = 10_000,
         batch_size: int = 512,
         tau: float = 0.005,
+        target_update_interval: int | None = None,
         gamma: float = 0.99,
         train_freq: int | tuple[int, str] = 1,
         gradient_steps: int = 1,
@@ -90,6 +93,7 @@ class IQF(QF):
             learning_starts=learning_starts,
             batch_size=batch_size,
             tau=tau,
+            target_update_interval=target_update_interval,
             gamma=gamma,
             train_freq=train_freq,
             gradient_steps=gradient_steps,

@@ -33,7 +33,8 @@ class MQF(IQF):
 
     The team reward is ``team_reward_weight * sum_i r_i`` (the env's
     ``team_reward_weight``, 1 unless the env says otherwise); the global state the
-    mixer sees is the concatenation of all agents' observations. Timesteps count
+    mixer sees is the concatenation of all agents' observations, standardised with
+    running statistics by default for QMIX (``normalize_state``). Timesteps count
     agent transitions (:func:`~sb3_mqf.common.utils.indices_per_copy`).
 
     :param policy: ``"MlpQFunctional"`` (aliases ``"MlpMixedQFunctional"``, ``"MlpPolicy"``) or a
@@ -41,11 +42,18 @@ class MQF(IQF):
     :param env: an agents-layout VecEnv (``make_vec_env(id, layout="agents")``) or a scenario id
     :param mixer: ``"vdn"`` (sum) or ``"qmix"`` (state-conditioned monotonic mixing network)
     :param mixer_kwargs: mixer options, e.g. ``dict(embed_dim=32, hypernet_embed=64)`` for QMIX
+    :param normalize_state: standardise the mixer's global state with running statistics,
+        updated from every training batch, clipped to ``+-5``, saved with the model and frozen
+        outside training (:class:`~sb3_mqf.common.mixers.RunningStateNorm`). ``None`` (default):
+        on for QMIX, off for VDN (which ignores the state)
     :param learning_rate: Adam learning rate of agents and mixer, constant or schedule
     :param buffer_size: replay buffer size, in agent transitions
     :param learning_starts: uniformly random agent transitions before learning starts
     :param batch_size: joint transitions per minibatch
     :param tau: soft target update coefficient of agents and mixer
+    :param target_update_interval: ``None`` (default): soft updates with ``tau`` after every
+        gradient step; an int: copy agents and mixer to their targets every that many
+        VecEnv steps instead (see :class:`~sb3_mqf.qf.qf.QF`)
     :param gamma: discount factor
     :param train_freq: update the model every ``train_freq`` environment steps
     :param gradient_steps: gradient steps per update
@@ -80,11 +88,13 @@ class MQF(IQF):
         env: GymEnv | str,
         mixer: str = "vdn",
         mixer_kwargs: dict[str, Any] | None = None,
+        normalize_state: bool | None = None,
         learning_rate: float | Schedule = 1e-3,
         buffer_size: int = 500_000,
         learning_starts: int = 10_000,
         batch_size: int = 512,
         tau: float = 0.005,
+        target_update_interval: int | None = None,
         gamma: float = 0.99,
         train_freq: int | tuple[int, str] = 1,
         gradient_steps: int = 1,
@@ -105,7 +115,13 @@ class MQF(IQF):
         device: th.device | str = "auto",
         _init_setup_model: bool = True,
     ) -> None:
-        policy_kwargs = {**(policy_kwargs or {}), "mixer": mixer, "mixer_kwargs": dict(mixer_kwargs or {})}
+        self.normalize_state = mixer == "qmix" if normalize_state is None else bool(normalize_state)
+        policy_kwargs = {
+            **(policy_kwargs or {}),
+            "mixer": mixer,
+            "mixer_kwargs": dict(mixer_kwargs or {}),
+            "normalize_state": self.normalize_state,
+        }
         super().__init__(
             policy,
             env,
@@ -114,6 +130,7 @@ class MQF(IQF):
             learning_starts=learning_starts,
             batch_size=batch_size,
             tau=tau,
+            target_update_interval=target_update_interval,
             gamma=gamma,
             train_freq=train_freq,
             gradient_steps=gradient_steps,
@@ -141,6 +158,8 @@ class MQF(IQF):
         states = batch.observations.reshape(size, -1)
         next_states = batch.next_observations.reshape(size, -1)
         team_rewards = self.team_reward_weight * batch.rewards.sum(dim=1, keepdim=True)  # [B, 1]
+        if self.policy.training:
+            self.policy.update_state_norm(states)
         with th.no_grad():
             next_values = self.policy.next_values(batch.next_observations, self.double_q)  # [B, N]
             next_total = self.policy.mix(next_values, next_states, target=True)  # [B, 1]
@@ -150,6 +169,6 @@ class MQF(IQF):
         )  # [B, C, 1]
         return q_total, targets.unsqueeze(1)
 
-    def _update_targets(self) -> None:
-        super()._update_targets()
-        polyak_update(self.policy.mixer.parameters(), self.policy.mixer_target.parameters(), self.tau)
+    def _update_targets(self, tau: float) -> None:
+        super()._update_targets(tau)
+        polyak_update(self.policy.mixer.parameters(), self.policy.mixer_target.parameters(), tau)

@@ -8,7 +8,7 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.type_aliases import Schedule
 
-from sb3_mqf.common.mixers import make_mixer
+from sb3_mqf.common.mixers import RunningStateNorm, make_mixer
 from sb3_mqf.qf.policies import QFunctionalPolicy
 
 
@@ -23,6 +23,12 @@ class MixedQFunctionalPolicy(QFunctionalPolicy):
     :param mixer_kwargs: mixer options (``embed_dim``, ``hypernet_embed`` for QMIX)
     :param state_dim: size of the global state given to the mixer; by default the
         concatenated observations of all agents (``n_agents * obs_dim``)
+    :param normalize_state: standardise the state with running statistics
+        (:class:`~sb3_mqf.common.mixers.RunningStateNorm`) before the mixer and
+        its target read it; the statistics change only through
+        :meth:`update_state_norm`, which MQF calls on each training batch
+    :param state_norm_clip: bound of the standardised state's components
+    :param state_norm_scale: factor on the standardised, clipped state
 
     Other parameters: see :class:`~sb3_mqf.qf.policies.QFunctionalPolicy`.
     """
@@ -35,11 +41,17 @@ class MixedQFunctionalPolicy(QFunctionalPolicy):
         mixer: str = "vdn",
         mixer_kwargs: dict[str, Any] | None = None,
         state_dim: int | None = None,
+        normalize_state: bool = False,
+        state_norm_clip: float = 5.0,
+        state_norm_scale: float = 1.0,
         **kwargs: Any,
     ):
         self.mixer_name = mixer
         self.mixer_kwargs = dict(mixer_kwargs or {})
         self._state_dim = state_dim
+        self.normalize_state = bool(normalize_state)
+        self.state_norm_clip = float(state_norm_clip)
+        self.state_norm_scale = float(state_norm_scale)
         super().__init__(observation_space, action_space, lr_schedule, **kwargs)
 
     @property
@@ -51,6 +63,11 @@ class MixedQFunctionalPolicy(QFunctionalPolicy):
         self.mixer_target = make_mixer(self.mixer_name, self.n_agents, self.state_dim, **self.mixer_kwargs)
         self.mixer_target.load_state_dict(self.mixer.state_dict())
         self.mixer_target.requires_grad_(False)
+        self.state_norm = (
+            RunningStateNorm(self.state_dim, clip=self.state_norm_clip, scale=self.state_norm_scale)
+            if self.normalize_state
+            else None
+        )
         super()._build(lr_schedule)
 
     def trained_parameters(self) -> list[th.nn.Parameter]:
@@ -58,14 +75,30 @@ class MixedQFunctionalPolicy(QFunctionalPolicy):
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
-        data.update(mixer=self.mixer_name, mixer_kwargs=self.mixer_kwargs, state_dim=self._state_dim)
+        data.update(
+            mixer=self.mixer_name,
+            mixer_kwargs=self.mixer_kwargs,
+            state_dim=self._state_dim,
+            normalize_state=self.normalize_state,
+            state_norm_clip=self.state_norm_clip,
+            state_norm_scale=self.state_norm_scale,
+        )
         return data
+
+    def update_state_norm(self, states: th.Tensor) -> None:
+        """Merge training states ``[B, state_dim]`` into the state statistics (no-op without them)."""
+        if self.state_norm is not None:
+            self.state_norm.update(states)
 
     def mix(self, agent_qs: th.Tensor, states: th.Tensor, target: bool = False) -> th.Tensor:
         """``Q_tot`` ``[..., 1]`` of agent values ``[..., n_agents]`` and global states ``[B, state_dim]``.
 
         Leading dimensions after the batch (e.g. twin critics) share the batch row's state.
+        With ``normalize_state`` the states are standardised first (same statistics for
+        the mixer and its target).
         """
+        if self.state_norm is not None:
+            states = self.state_norm(states)
         states = states.reshape(states.shape[0], *([1] * (agent_qs.dim() - 2)), -1)
         states = states.expand(*agent_qs.shape[:-1], states.shape[-1])
         return (self.mixer_target if target else self.mixer)(agent_qs, states)

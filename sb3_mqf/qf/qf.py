@@ -6,6 +6,7 @@ The update, top to bottom::
              (double_q: Q_target(s', argmax_{a' in A'} Q(s', a')))
     loss   = L(Q(s, a), y)                                                   # MSE or Huber
     w_T   <- tau * w + (1 - tau) * w_T                                       # every gradient step
+             (target_update_interval: w_T <- w every that many VecEnv steps instead)
 
 IQF and MQF subclass QF and change only how predictions and targets are formed
 (:meth:`QF._predictions_and_targets`); everything else (exploration, logging,
@@ -58,6 +59,13 @@ class QF(BudgetChecks, OffPolicyAlgorithm):
     :param learning_starts: uniformly random steps before learning starts
     :param batch_size: minibatch size
     :param tau: soft target update coefficient, applied after every gradient step
+        (unused with ``target_update_interval``)
+    :param target_update_interval: ``None`` (default): soft target updates with ``tau`` after
+        every gradient step. An int: hard updates instead, copying the online network onto
+        the target every ``target_update_interval`` VecEnv steps (calls of ``env.step``, as
+        SB3's DQN counts them; with one env copy, environment steps, also on the agents
+        layout, where one VecEnv step is one step of every agent; not divided by the number
+        of copies)
     :param gamma: discount factor
     :param train_freq: update the model every ``train_freq`` steps (or ``(n, "episode")``)
     :param gradient_steps: gradient steps per update (-1: as many as environment steps collected)
@@ -101,6 +109,7 @@ class QF(BudgetChecks, OffPolicyAlgorithm):
         learning_starts: int = 10_000,
         batch_size: int = 512,
         tau: float = 0.005,
+        target_update_interval: int | None = None,
         gamma: float = 0.99,
         train_freq: int | tuple[int, str] = 1,
         gradient_steps: int = 1,
@@ -141,6 +150,15 @@ class QF(BudgetChecks, OffPolicyAlgorithm):
                 f"exploration_final_eps={exploration_final_eps!r} is above exploration_initial_eps="
                 f"{exploration_initial_eps!r}: epsilon decays, so the final value must not exceed the first"
             )
+        if target_update_interval is not None and (
+            isinstance(target_update_interval, bool)
+            or not isinstance(target_update_interval, (int, np.integer))
+            or target_update_interval < 1
+        ):
+            raise ValueError(
+                f"target_update_interval={target_update_interval!r} is out of range: expected None "
+                "(soft updates every gradient step) or an int >= 1 (VecEnv steps between hard copies)"
+            )
         if isinstance(env, str):  # as SB3 would, here so that the space is checked before SB3 asserts on it
             env = maybe_make_env(env, verbose)
         if env is not None:
@@ -170,6 +188,7 @@ class QF(BudgetChecks, OffPolicyAlgorithm):
             sde_support=False,
             support_multi_env=True,
         )
+        self.target_update_interval = None if target_update_interval is None else int(target_update_interval)
         self.exploration_fraction = exploration_fraction
         self.exploration_initial_eps = exploration_initial_eps
         self.exploration_final_eps = exploration_final_eps
@@ -192,6 +211,9 @@ class QF(BudgetChecks, OffPolicyAlgorithm):
         return self.policy.n_agents
 
     def _on_step(self) -> None:
+        interval = self.target_update_interval
+        if interval is not None and (self.num_timesteps // self.n_envs) % interval == 0:
+            self._update_targets(tau=1.0)
         self.exploration_rate = self.exploration_schedule(self._current_progress_remaining)
         self.logger.record("rollout/exploration_rate", self.exploration_rate)
 
@@ -235,7 +257,8 @@ class QF(BudgetChecks, OffPolicyAlgorithm):
             if self.max_grad_norm is not None:
                 th.nn.utils.clip_grad_norm_(self.policy.trained_parameters(), self.max_grad_norm)
             self.policy.optimizer.step()
-            self._update_targets()
+            if self.target_update_interval is None:
+                self._update_targets(self.tau)
             losses[step] = loss.detach()
             q_means[step] = predictions.detach().mean()
         self._n_updates += gradient_steps
@@ -243,8 +266,9 @@ class QF(BudgetChecks, OffPolicyAlgorithm):
         self.logger.record("train/loss", losses.mean().item())
         self.logger.record("train/q_mean", q_means.mean().item())
 
-    def _update_targets(self) -> None:
-        polyak_update(self.policy.q_net.parameters(), self.policy.q_net_target.parameters(), self.tau)
+    def _update_targets(self, tau: float) -> None:
+        """``w_T <- tau * w + (1 - tau) * w_T`` for every target network (``tau = 1``: a copy)."""
+        polyak_update(self.policy.q_net.parameters(), self.policy.q_net_target.parameters(), tau)
 
     def predict(
         self,

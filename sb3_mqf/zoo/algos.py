@@ -70,6 +70,7 @@ ALGOS: dict[str, AlgoSpec] = {
         AlgoSpec("iddpg", "sb3_mqf:IDDPG", "IDDPG", "independent DDPG, one per agent"),
         AlgoSpec("mqf", "sb3_mqf:MQF", "MQF", "mixed Q-functionals, VDN mixer"),
         AlgoSpec("mqf_qmix", "sb3_mqf:MQF", "MQF-QMIX", "mixed Q-functionals, QMIX mixer"),
+        AlgoSpec("mqf_qmix_pymarl", "sb3_mqf:MQF", "MQF-QMIX-pymarl", "MQF-QMIX with pymarl's recipe"),
         AlgoSpec("maddpg", "sb3_mqf:MADDPG", "MADDPG-Ind", "MADDPG trained on individual rewards"),
         AlgoSpec("maddpg_team", "sb3_mqf:MADDPG", "MADDPG-Team", "MADDPG trained on the team reward"),
         AlgoSpec("matd3", "sb3_mqf:MATD3", "MATD3-Ind", "MATD3 on individual rewards", beyond_paper=True),
