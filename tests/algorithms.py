@@ -7,7 +7,7 @@ from typing import Any
 
 from mpe2 import simple_spread_v3
 
-from sb3_mqf import CDDPG, CQF, IDDPG, IQF, MADDPG, MATD3, MQF, QF
+from sb3_mqf import CDDPG, CQF, FACMAC, IDDPG, IQF, MADDPG, MATD3, MQF, QF
 from sb3_mqf.envs import make_vec_env
 
 LANDMARKS = "LandmarkCapture-2A2L-v0"
@@ -84,6 +84,14 @@ CASES = [
     ),
     Case("matd3", MATD3, LANDMARKS, "agents"),  # twin critics per agent, delayed actors
     Case("matd3_team_shared", MATD3, LANDMARKS, "agents", dict(reward="team", share_parameters=True)),
+    Case("facmac", FACMAC, LANDMARKS, "agents"),  # per-agent critics, QMIX mixer, state statistics
+    Case(
+        "facmac_vdn_shared",
+        FACMAC,
+        LANDMARKS,
+        "agents",
+        dict(mixer="vdn", share_parameters=True, agent_id=True, noise_type="ornstein-uhlenbeck"),
+    ),
 ]
 
 CASE_IDS = [case.name for case in CASES]

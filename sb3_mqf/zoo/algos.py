@@ -75,6 +75,7 @@ ALGOS: dict[str, AlgoSpec] = {
         AlgoSpec("maddpg_team", "sb3_mqf:MADDPG", "MADDPG-Team", "MADDPG trained on the team reward"),
         AlgoSpec("matd3", "sb3_mqf:MATD3", "MATD3-Ind", "MATD3 on individual rewards", beyond_paper=True),
         AlgoSpec("matd3_team", "sb3_mqf:MATD3", "MATD3-Team", "MATD3 on the team reward", beyond_paper=True),
+        AlgoSpec("facmac", "sb3_mqf:FACMAC", "FACMAC", "per-agent critics mixed by QMIX", beyond_paper=True),
     )
 }
 
