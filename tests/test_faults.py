@@ -367,3 +367,14 @@ def test_full_replay_buffer_round_trip(tmp_path):
     save_replay_buffer(a.replay_buffer, tmp_path / "rb.npz", num_timesteps=1234)
     assert load_replay_buffer(b.replay_buffer, tmp_path / "rb.npz") == 1234
     assert _same_buffer(_buffer_state(a), _buffer_state(b))
+
+
+def test_a_budget_inside_the_warm_up_is_refused(tmp_path, capsys):
+    """learning_starts at or past the budget would train nothing: one line, exit 2, no folder."""
+    with pytest.raises(SystemExit) as exit_info:
+        main([*TRAIN, "-n", "300", "-f", str(tmp_path), "--hyperparams", *TINY, "learning_starts:300"])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "learning_starts=300 is not below the budget n_timesteps=300" in err[0]
+    assert not any(tmp_path.iterdir())
+
