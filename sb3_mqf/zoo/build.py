@@ -104,13 +104,6 @@ def check_counts(
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             where = (sources or {}).get(key, path)
             raise ZooError(f"{where}: entry {env_id!r}: {key} must be a positive integer, got {value!r}")
-    starts = hyperparams.get("learning_starts")
-    if isinstance(starts, (int, float)) and starts >= hyperparams["n_timesteps"]:
-        # The Python API only warns (filling a buffer is a use); a training run would learn nothing.
-        raise ZooError(
-            f"learning_starts={starts} is not below the budget n_timesteps={hyperparams['n_timesteps']} "
-            "(environment steps): no gradient step would be taken; lower learning_starts or raise -n"
-        )
 
 
 def env_layout(algo: str) -> str:
@@ -169,6 +162,13 @@ def build_model(
     """
     from sb3_mqf.common.utils import indices_per_copy
 
+    starts = hyperparams.get("learning_starts")
+    if isinstance(starts, (int, float)) and starts >= hyperparams["n_timesteps"]:
+        # The Python API only warns (filling a buffer is a use); a training run would learn nothing.
+        raise ZooError(
+            f"learning_starts={starts} is not below the budget n_timesteps={hyperparams['n_timesteps']} "
+            "(environment steps): no gradient step would be taken; lower learning_starts or raise -n"
+        )
     cls = get_algo(algo).load_class()
     policy, kwargs = algo_kwargs(cls, hyperparams, indices_per_copy(venv), venv.action_space)
     try:
