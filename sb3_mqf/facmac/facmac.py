@@ -33,7 +33,6 @@ from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
 from sb3_mqf.common.buffers import JointReplayBufferSamples
-from sb3_mqf.common.mixers import MIXERS
 from sb3_mqf.common.torch_layers import clip_grad_norm_per_member
 from sb3_mqf.facmac.policies import FACMACPolicy
 from sb3_mqf.maddpg.maddpg import MADDPG
@@ -117,8 +116,6 @@ class FACMAC(MADDPG):
         device: th.device | str = "auto",
         _init_setup_model: bool = True,
     ) -> None:
-        if mixer not in MIXERS:
-            raise ValueError(f"unknown mixer {mixer!r}; valid mixers: {sorted(MIXERS)}")
         if not isinstance(action_reg, (int, float)) or isinstance(action_reg, bool) or action_reg < 0:
             raise ValueError(f"action_reg={action_reg!r} is out of range: expected a number >= 0")
         self.normalize_state = mixer == "qmix" if normalize_state is None else bool(normalize_state)
