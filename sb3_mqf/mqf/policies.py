@@ -60,9 +60,9 @@ class MixedQFunctionalPolicy(QFunctionalPolicy):
 
     def _build(self, lr_schedule: Schedule) -> None:
         self.mixer = make_mixer(self.mixer_name, self.n_agents, self.state_dim, **self.mixer_kwargs)
-        self.mixer_target = make_mixer(self.mixer_name, self.n_agents, self.state_dim, **self.mixer_kwargs)
-        self.mixer_target.load_state_dict(self.mixer.state_dict())
-        self.mixer_target.requires_grad_(False)
+        self.mixer_target = self.frozen_copy(
+            make_mixer(self.mixer_name, self.n_agents, self.state_dim, **self.mixer_kwargs), self.mixer
+        )
         self.state_norm = (
             RunningStateNorm(self.state_dim, clip=self.state_norm_clip, scale=self.state_norm_scale)
             if self.normalize_state
