@@ -18,6 +18,7 @@ from typing import Any, NoReturn
 from sb3_mqf.zoo.algos import ALGOS
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.evaluate import evaluate_command
+from sb3_mqf.zoo.job import check_job_options
 from sb3_mqf.zoo.optimize import PRUNERS, SAMPLERS, optimize_command
 from sb3_mqf.zoo.plot import plot_command
 from sb3_mqf.zoo.report import report_command
@@ -128,10 +129,7 @@ def _train(args: argparse.Namespace) -> int:
         raise ZooError("train needs --algo and --env (or --resume RUN_DIR)")
     if args.n_jobs < 1:
         raise ZooError(f"--n-jobs must be >= 1, got {args.n_jobs}")
-    if args.eval_episodes < 1:
-        raise ZooError(f"--eval-episodes must be >= 1, got {args.eval_episodes}")
-    if args.save_freq is not None and args.save_freq <= 0:
-        raise ZooError(f"--save-freq must be positive, got {args.save_freq}")
+    check_job_options(args.eval_episodes, args.save_freq)
     if args.keep_checkpoints is not None:
         if args.keep_checkpoints < 0:
             raise ZooError(f"--keep-checkpoints must be >= 0 (0: keep all), got {args.keep_checkpoints}")

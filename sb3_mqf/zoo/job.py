@@ -90,6 +90,17 @@ class TrainJob:
     callbacks: list[Any] = field(default_factory=list)
 
 
+def check_job_options(eval_episodes: int, save_freq: int | None) -> None:
+    """Refuse ``--eval-episodes`` and ``--save-freq`` values no job can run with (train and sweep alike).
+
+    :raises ZooError: one line naming the flag and the value
+    """
+    if eval_episodes < 1:
+        raise ZooError(f"--eval-episodes must be >= 1, got {eval_episodes}")
+    if save_freq is not None and save_freq <= 0:
+        raise ZooError(f"--save-freq must be positive, got {save_freq}")
+
+
 def tensorboard_folder(flag: str | None, run_dir: Path, env_id: str) -> str | None:
     """SB3's ``tensorboard_log`` for ``-tb``: off (``None``), ``<run_dir>/tb`` (bare ``-tb``) or ``<DIR>/<env_id>``.
 

@@ -38,7 +38,7 @@ from sb3_mqf.zoo.build import check_buildable, prepare
 from sb3_mqf.zoo.checkpoints import resume_candidates
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.hyperparams import entry_key
-from sb3_mqf.zoo.job import INTERRUPTED, TrainJob, run_job
+from sb3_mqf.zoo.job import INTERRUPTED, TrainJob, check_job_options, run_job
 from sb3_mqf.zoo.locks import lock_holder
 from sb3_mqf.zoo.run_folder import CONFIG, env_folder_name, load_config, write_config
 from sb3_mqf.zoo.runs import allocate_run_dirs, numbered_runs
@@ -345,10 +345,7 @@ def sweep_command(args: Any) -> int:
             raise ZooError(f"{flag} lists a value twice: {' '.join(map(str, values))}")
     if any(seed < 0 for seed in args.seeds):
         raise ZooError(f"--seeds must be >= 0 (a sweep's cells need fixed seeds), got {args.seeds}")
-    if args.eval_episodes < 1:
-        raise ZooError(f"--eval-episodes must be >= 1, got {args.eval_episodes}")
-    if args.save_freq is not None and args.save_freq <= 0:
-        raise ZooError(f"--save-freq must be positive, got {args.save_freq}")
+    check_job_options(args.eval_episodes, args.save_freq)
     if args.max_retries < 0:
         raise ZooError(f"--max-retries must be >= 0, got {args.max_retries}")
     if args.num_cpus is not None:
