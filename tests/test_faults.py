@@ -111,6 +111,9 @@ def test_unfinished_runs_are_left_out_of_report_and_plot(run, capsys):
     shutil.copytree(run, done)
     assert main(["train", "--resume", str(done), "--verbose", "0"]) == 0
     assert _config(done)["status"] == "complete" and _evaluated(done) == [50, 100, 150]
+    # Training time adds up over the interrupted session and the resumed one.
+    before, after = _config(run)["training_seconds"], _config(done)["training_seconds"]
+    assert 0 < before < after and _config(done)["machine"]["cpus"] >= 1
     capsys.readouterr()
 
     assert main(["report"]) == 0
@@ -377,4 +380,3 @@ def test_a_budget_inside_the_warm_up_is_refused(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "learning_starts=300 is not below the budget n_timesteps=300" in err[0]
     assert not any(tmp_path.iterdir())
-

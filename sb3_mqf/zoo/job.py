@@ -12,9 +12,11 @@ its first checkpoint removes its folder.
 
 from __future__ import annotations
 
+import os
 import platform
 import shutil
 import sys
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -260,6 +262,7 @@ def _train(job: TrainJob, resume: bool, model: Any, venv: Any, eval_env: Any) ->
     if sb3["save_freq"]:
         callbacks.append(AtomicCheckpointCallback(run_dir, int(sb3["save_freq"]), job.keep_checkpoints))
     learn_kwargs: dict[str, Any] = {"tb_log_name": job.algo}
+    started = time.monotonic()
     if job.log_interval > 0:
         learn_kwargs["log_interval"] = job.log_interval
     try:
@@ -272,6 +275,7 @@ def _train(job: TrainJob, resume: bool, model: Any, venv: Any, eval_env: Any) ->
         )
     except KeyboardInterrupt:
         save_checkpoint(model, run_dir, model_path)
+        _add_training_time(config, started)
         config["status"] = "interrupted"
         write_config(run_dir, config)
         print(
@@ -287,9 +291,25 @@ def _train(job: TrainJob, resume: bool, model: Any, venv: Any, eval_env: Any) ->
         raise error from None
     finally:
         monitor.close()
+    _add_training_time(config, started)
     _finish(job, model, run_dir, model_path, config)
     print(f"{run_dir}: trained {model.num_timesteps // per_copy} env steps; model saved to {model_path}")
     return 0
+
+
+def _add_training_time(config: dict[str, Any], started: float) -> None:
+    """Add this session's wall-clock seconds of ``learn`` (evaluations included) to the run's total,
+    and name the machine, so that runs' durations can be compared (or not) across hosts."""
+    config["training_seconds"] = round(
+        float(config.get("training_seconds", 0.0)) + time.monotonic() - started, 1
+    )
+    import torch
+
+    config["machine"] = {
+        "host": platform.node(),
+        "cpus": os.cpu_count(),
+        "torch_threads": torch.get_num_threads(),
+    }
 
 
 def _finish(job: TrainJob, model: Any, run_dir: Path, model_path: Path, config: dict[str, Any]) -> None:
