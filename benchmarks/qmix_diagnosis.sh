@@ -4,7 +4,8 @@
 # Runs of MQF-VDN (mqf), MQF-QMIX with the state standardisation (mqf_qmix, the default),
 # the same with the standardised state scaled by 0.1 (qmix_scale01), MQF-QMIX on the raw
 # concatenated observations (normalize_state:False) and pymarl's QMIX recipe
-# (mqf_qmix_pymarl) on 2A2L, plus one seed each of VDN and QMIX on 2A1W, in the order listed
+# (mqf_qmix_pymarl), and MQF-QMIX with softmax mixing weights that bound its gain
+# (qmix_softmax, mixer_kwargs weights='softmax') on 2A2L, plus one seed each of VDN and QMIX on 2A1W, in the order listed
 # at the bottom (the first ten were run for docs/results/qmix_diagnosis.md).
 #
 # Every run logs SB3's train/q_mean (the mean predicted Q_tot of the training batches) to
@@ -46,6 +47,7 @@ one() {  # <scenario>:<variant>:<seed>
     qmix_raw) algo=mqf_qmix extra=(normalize_state:False) ;;
     pymarl) algo=mqf_qmix_pymarl extra=() ;;
     qmix_scale01) algo=mqf_qmix extra=("policy_kwargs:dict($KW, state_norm_scale=0.1)") ;;
+    qmix_softmax) algo=mqf_qmix extra=("mixer_kwargs:dict(weights='softmax')") ;;
   esac
   dir=$OUT/$scen/$variant
   mkdir -p "$dir/train_logs"

@@ -39,11 +39,12 @@ def test_vdn_is_an_exact_sum(d):
     assert th.equal(mixer(qs, None), out)
 
 
+@pytest.mark.parametrize("weights", ["abs", "softmax"])
 @settings(max_examples=40, deadline=None)
-@given(dims)
-def test_qmix_is_monotonic(d):
+@given(d=dims)
+def test_qmix_is_monotonic(d, weights):
     th.manual_seed(d["seed"])  # random initialisation
-    mixer = make_mixer("qmix", d["n_agents"], d["state_dim"], embed_dim=8, hypernet_embed=16)
+    mixer = make_mixer("qmix", d["n_agents"], d["state_dim"], embed_dim=8, hypernet_embed=16, weights=weights)
     assert isinstance(mixer, QMixMixer)
     qs, states = random_inputs(d["n_agents"], d["state_dim"], d["batch"], d["seed"] + 1)
     qs.requires_grad_(True)
@@ -55,6 +56,37 @@ def test_qmix_is_monotonic(d):
     bumped = qs.detach().clone()
     bumped[:, 0] += 1.0
     assert (mixer(bumped, states) >= mixer(qs.detach(), states) - 1e-5).all()
+
+
+@settings(max_examples=40, deadline=None)
+@given(dims)
+def test_softmax_weights_bound_the_total_gain_by_n_agents(d):
+    """The gain that drives QMIX's overestimation (docs/results/qmix_diagnosis.md) stays at most
+    VDN's, on states of any scale, while abs weights exceed it there."""
+    th.manual_seed(d["seed"])
+    qs, states = random_inputs(d["n_agents"], d["state_dim"], d["batch"], d["seed"] + 1)
+    gains = {}
+    for weights in ("abs", "softmax"):
+        th.manual_seed(d["seed"])
+        mixer = QMixMixer(d["n_agents"], d["state_dim"], weights=weights)
+        q = qs.clone().requires_grad_(True)
+        (grad,) = th.autograd.grad(mixer(q, 10.0 * states).sum(), q)
+        gains[weights] = grad.sum(-1)
+    assert (gains["softmax"] >= 0).all() and (gains["softmax"] <= d["n_agents"] + 1e-4).all()
+    assert gains["abs"].max() > d["n_agents"]
+
+
+def test_softmax_weights_with_equal_weights_are_vdn_plus_state_terms():
+    th.manual_seed(0)
+    mixer = QMixMixer(n_agents=3, state_dim=4, weights="softmax")
+    with th.no_grad():  # equal weights, and mixing units in ELU's linear part
+        for layer in (mixer.hyper_w1[-1], mixer.hyper_w2[-1], mixer.hyper_b1):
+            layer.weight.zero_()
+            layer.bias.zero_()
+        mixer.hyper_b1.bias.fill_(100.0)
+    qs, states = random_inputs(3, 4, 6, 1)
+    expected = VDNMixer(3)(qs) + 3 * 100.0 + mixer.hyper_v(states)
+    th.testing.assert_close(mixer(qs, states), expected)
 
 
 def test_qmix_depends_on_the_state_and_gradients_flow():
@@ -91,6 +123,8 @@ def test_bad_inputs():
         make_mixer("vdn", 2, 4, embed_dim=8)
     with pytest.raises(ValueError, match=r"unknown options \['hidden'\]"):
         make_mixer("qmix", 2, 4, hidden=8)
+    with pytest.raises(ValueError, match="weights must be 'abs' or 'softmax', got 'relu'"):
+        make_mixer("qmix", 2, 4, weights="relu")
     mixer = make_mixer("qmix", 2, 4)
     with pytest.raises(ValueError, match="n_agents=2"):
         mixer(th.zeros(5, 3), th.zeros(5, 4))

@@ -73,10 +73,27 @@ class QMixMixer(nn.Module):
     :param state_dim: size of the global state the hypernetworks read
     :param embed_dim: width of the mixing layer
     :param hypernet_embed: hidden width of the weight hypernetworks
+    :param weights: how the hypernetworks' outputs become non-negative weights. ``"abs"``
+        (QMIX as published): their absolute values, so the gain ``dQ_tot / dQ_i`` is
+        unbounded and training can raise it without limit. ``"softmax"``: each mixing unit
+        takes a convex combination of the ``Q_i`` (softmax over agents), the output a convex
+        combination of the units (softmax over units), times ``n_agents``; the total gain
+        ``sum_i dQ_tot / dQ_i`` is then at most ``n_agents``, VDN's, and equal weights
+        (the start, for small hypernetwork outputs) make it VDN plus state terms.
     """
 
-    def __init__(self, n_agents: int, state_dim: int, embed_dim: int = 32, hypernet_embed: int = 64):
+    def __init__(
+        self,
+        n_agents: int,
+        state_dim: int,
+        embed_dim: int = 32,
+        hypernet_embed: int = 64,
+        weights: str = "abs",
+    ):
         super().__init__()
+        if weights not in ("abs", "softmax"):
+            raise ValueError(f"weights must be 'abs' or 'softmax', got {weights!r}")
+        self.weights = weights
         for name, value in (
             ("n_agents", n_agents),
             ("state_dim", state_dim),
@@ -112,9 +129,13 @@ class QMixMixer(nn.Module):
                 f"{list(agent_qs.shape)}, got {got}"
             )
         lead = agent_qs.shape[:-1]
-        w1 = th.abs(self.hyper_w1(states)).view(*lead, self.n_agents, self.embed_dim)
+        w1 = self.hyper_w1(states).view(*lead, self.n_agents, self.embed_dim)
+        w2 = self.hyper_w2(states)
+        if self.weights == "abs":
+            w1, w2 = th.abs(w1), th.abs(w2)
+        else:
+            w1, w2 = th.softmax(w1, dim=-2), self.n_agents * th.softmax(w2, dim=-1)
         hidden = F.elu(th.einsum("...n,...ne->...e", agent_qs, w1) + self.hyper_b1(states))
-        w2 = th.abs(self.hyper_w2(states))
         return (hidden * w2).sum(dim=-1, keepdim=True) + self.hyper_v(states)
 
 
@@ -189,7 +210,7 @@ def make_mixer(name: str, n_agents: int, state_dim: int, **kwargs: Any) -> nn.Mo
     :param n_agents: number of agents mixed
     :param state_dim: size of the global state (by default the concatenated
         observations of all agents: ``n_agents * obs_dim``)
-    :param kwargs: mixer options (``embed_dim``, ``hypernet_embed`` for QMIX; none for VDN)
+    :param kwargs: mixer options (``embed_dim``, ``hypernet_embed``, ``weights`` for QMIX; none for VDN)
     :return: the mixer module
     :raises ValueError: unknown name, or options the mixer does not take
     """
@@ -197,7 +218,7 @@ def make_mixer(name: str, n_agents: int, state_dim: int, **kwargs: Any) -> nn.Mo
         raise ValueError(f"unknown mixer {name!r}; valid mixers: {sorted(MIXERS)}")
     if name == "vdn" and kwargs:
         raise ValueError(f"the vdn mixer takes no options, got {sorted(kwargs)}")
-    allowed = {"embed_dim", "hypernet_embed"}
+    allowed = {"embed_dim", "hypernet_embed", "weights"}
     unknown = sorted(set(kwargs) - allowed)
     if unknown:
         raise ValueError(f"unknown options {unknown} for mixer {name!r}; valid options: {sorted(allowed)}")

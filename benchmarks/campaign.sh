@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# The reproduction campaign: every cell of benchmarks/reproduction_plan.txt in the given tiers,
+# JOBS (default 2) at a time, one thread each, under nice; cells already collected in
+# $OUT (default docs/reproduction) are skipped, stopped ones resumed.
+#
+#   benchmarks/campaign.sh TIER... [--only ENV_ID]    e.g. benchmarks/campaign.sh 1 --only LandmarkCapture-2A2L-v0
+#   benchmarks/campaign.sh --list TIER...              the cells left, without running them
+#
+# Within a plan line the seeds are interleaved across methods (seed 0 of each, then seed 1,
+# ...), so a campaign stopped early has balanced seeds. Each cell is
+# benchmarks/reproduce_cell.sh (COMMIT=1 commits its results as it finishes). Then
+# `sb3-mqf report -f docs/reproduction --paper` and benchmarks/reproduction_figures.sh.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+list=0 only=
+tiers=()
+while [ $# -gt 0 ]; do
+  case $1 in
+    --list) list=1 ;;
+    --only) only=$2; shift ;;
+    *) tiers+=("$1") ;;
+  esac
+  shift
+done
+[ ${#tiers[@]} -gt 0 ] || { sed -n 2,11p "$0"; exit 2; }
+cells() {
+  grep -v '^\s*#' benchmarks/reproduction_plan.txt | while read -r tier env budget seeds algos; do
+    [ -n "$tier" ] || continue
+    [[ " ${tiers[*]} " == *" $tier "* ]] || continue
+    [ -z "$only" ] || [ "$env" = "$only" ] || continue
+    for ((seed = 0; seed < seeds; seed++)); do
+      for algo in $algos; do
+        [ -f "${OUT:-docs/reproduction}/$(benchmarks/scenario_dir.sh "$env")/$algo/seed$seed/final_evaluation.json" ] ||
+          echo "$env $algo $seed $budget"
+      done
+    done
+  done
+}
+if [ $list = 1 ]; then cells; exit 0; fi
+cells | nice xargs -P "${JOBS:-2}" -L 1 benchmarks/reproduce_cell.sh
