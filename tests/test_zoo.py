@@ -16,6 +16,7 @@ import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_mqf.common.utils import indices_per_copy
+from sb3_mqf.zoo import random_policy
 from sb3_mqf.zoo.algos import ALGOS
 from sb3_mqf.zoo.build import build_model, make_envs, prepare
 from sb3_mqf.zoo.cli import main
@@ -23,7 +24,14 @@ from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.hyperparams import CONFIG_DIR, parse_overrides, to_sb3_timesteps
 from sb3_mqf.zoo.run_folder import load_config
 from sb3_mqf.zoo.safe_eval import safe_eval
-from sb3_mqf.zoo.stats import mean_ci
+from sb3_mqf.zoo.stats import (
+    bootstrap_ci,
+    clipped_interval,
+    iqm,
+    mean_ci,
+    pooled_iqm,
+    probability_of_improvement,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -193,6 +201,24 @@ def test_mean_ci_is_students_t():
     assert np.isnan(mean_ci([1.0])[1]) and mean_ci([])[2] == 0
 
 
+def test_iqm_bootstrap_and_probability_of_improvement():
+    assert iqm([1, 2, 3, 4, 100]) == 3.0  # one value trimmed from each end of five
+    assert iqm([5, 1, 4, 2, 3, 6, 7, 8]) == 4.5  # the middle four
+    rates = np.array([0.9, 1.0, 1.0, 1.0, 0.95])
+    low, high = bootstrap_ci([rates], pooled_iqm)
+    assert 0.9 <= low <= iqm(rates) <= high <= 1.0  # a percentile interval stays in a rate's range
+    assert bootstrap_ci([[0.5]], pooled_iqm) == (float("nan"),) * 2 or np.isnan(
+        bootstrap_ci([[0.5]], pooled_iqm)[0]
+    )
+    # P(X > Y) counts pairs of runs, ties half; averaged over scenarios
+    assert probability_of_improvement([np.array([1.0, 3.0])], [np.array([2.0, 2.0])])[0] == 0.5
+    p, low, high = probability_of_improvement(
+        [np.array([3.0, 4.0, 5.0]), np.array([2.0, 2.0])], [np.array([0.0, 1.0, 2.0]), np.array([2.0, 2.0])]
+    )
+    assert p == 0.75 and low == 0.75 and high == 0.75  # every resample keeps both scenarios' order
+    assert clipped_interval(0.98, 0.05, (0.0, 1.0)) == pytest.approx((0.93, 1.0))
+
+
 def test_cli_end_to_end(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     assert main([*TRAIN, "-n", "300", "--seeds", "0", "1", "--hyperparams", *TINY]) == 0
@@ -242,6 +268,24 @@ def test_cli_end_to_end(tmp_path, monkeypatch, capsys):
     mean, half, _ = mean_ci(values)
     assert f"{mean:.2f} ± {half:.2f} (n=2) vs 80.46 ± 0.57" in row
     assert "| CQF | – vs 32.64 ± 4.26" in report and "Table 2" in report
+
+    # --statistics: IQM tables, sample efficiency and training time, aggregates over scenarios
+    monkeypatch.setattr(random_policy, "EPISODES", 20)
+    assert main(["report", "--statistics"]) == 0
+    stats = capsys.readouterr()
+    assert "measuring a uniform random policy on LandmarkCapture-2A2L-v0 (20 episodes" in stats.err
+    iqm_row = next(
+        line for line in stats.out.split("Interquartile mean")[1].splitlines() if line.startswith("| MQF |")
+    )
+    assert f"| MQF | {iqm(values):.2f} [" in iqm_row and "(n=2)" in iqm_row
+    efficiency = next(line for line in stats.out.splitlines() if line.startswith("| 2A2L | MQF | 2 |"))
+    assert "not reached" in efficiency and " min |" in efficiency
+    assert "| P(MQF > IQF) | – | no scenario with runs of both |" in stats.out
+    random_reward = json.loads(Path("logs/random_policy.json").read_text())[ENV]["metrics"]["reward"]
+    normalised = (np.array(values) - random_reward) / (80.46 - random_reward)  # the paper's best: MQF
+    assert f"| MQF | {iqm(normalised):.2f} [" in stats.out
+    assert main(["report", "--statistics"]) == 0  # measured once, then read from the folder
+    assert "measuring" not in capsys.readouterr().err
 
     # The committed study's layout, one level deeper (docs/results/<scenario>/<algo>/<run>/), reads the same.
     shutil.copytree("logs", "results/2a2l")

@@ -185,13 +185,19 @@ def _add_evaluate(sub: Any) -> None:
 def _add_plot(sub: Any) -> None:
     p = sub.add_parser(
         "plot",
-        help="learning curves of an env: mean over seeds with 95%% CI band, one line per algorithm",
+        help="learning curves per env: mean over seeds with 95%% bootstrap band, one line per algorithm, "
+        "the paper's final values as markers",
     )
-    p.add_argument("--env", required=True, help="env id")
+    p.add_argument("--env", default=None, help="env id (default: one PNG per env with runs)")
     p.add_argument("-f", "--log-folder", default="logs")
     p.add_argument("--algos", nargs="+", default=None, help="algorithms to plot (default: all with runs)")
     p.add_argument("--metric", default="reward", help="reward (team reward) or a metric such as success")
-    p.add_argument("-o", "--output", default=None, help="PNG path (default <log_folder>/<env>_<metric>.png)")
+    p.add_argument(
+        "-o",
+        "--output",
+        default=None,
+        help="PNG path, or a folder for one PNG per env (default <log_folder>/<env>_<metric>.png)",
+    )
     p.add_argument("--title", default=None)
     _add_include_unfinished(p)
     p.set_defaults(func=plot_command)
@@ -206,6 +212,13 @@ def _add_report(sub: Any) -> None:
     p.add_argument("--paper", action="store_true", help="put the paper's numbers beside ours")
     p.add_argument("--table", choices=("1", "2", "all"), default="all")
     p.add_argument("--env", nargs="+", default=None, help="only the columns of these env ids")
+    p.add_argument(
+        "--statistics",
+        action="store_true",
+        help="also the IQM tables (bootstrap CI), sample efficiency and training time, and across "
+        "scenarios P(MQF > IQF), P(MQF > best DDPG) and normalised IQM (measures a random policy once "
+        "per scenario into <log_folder>/random_policy.json)",
+    )
     p.add_argument("-o", "--output", default=None, help="Markdown file (default: print)")
     _add_include_unfinished(p)
     p.set_defaults(func=report_command)

@@ -2,12 +2,17 @@
 
 ``train`` (a new run or ``--resume``) holds ``<run>/train.lock`` while it
 writes the run. The file is created with ``O_CREAT | O_EXCL``, so of two
-processes only one gets it, and it holds the owner's pid and host name. A
-second ``train`` of the same run stops with one line naming that pid. A lock
-left by a process that no longer exists (a SIGKILL, a crash of the machine) is
-taken over with one line; one whose owner is alive, or on another host (whose
-processes cannot be checked from here), is never taken over. The lock is
-released when training ends, on Ctrl-C and on errors.
+processes only one gets it, and it holds the owner's pid and host name. While
+the lock is held, a daemon thread touches the file every :data:`HEARTBEAT_S`
+seconds, so its mtime says the owner is alive even where its pid cannot be
+checked. A second ``train`` of the same run stops with one line naming that
+pid. A stale lock is taken over with one line: on this host, one whose process
+no longer exists (a SIGKILL, a crash of the machine); from another host (a
+Ray task retried on another node of a shared file system), one whose mtime is
+older than :data:`STALE_AFTER_S`. That compares the other host's mtime with
+the local clock, so the hosts' clocks are assumed in sync (as NTP keeps them
+on clusters). The lock is released when training ends, on Ctrl-C and on
+errors.
 """
 
 from __future__ import annotations
@@ -15,20 +20,39 @@ from __future__ import annotations
 import os
 import socket
 import sys
+import threading
 import time
 from pathlib import Path
 from types import TracebackType
 
 from sb3_mqf.zoo.errors import ZooError
 
-__all__ = ["LOCK", "RunLock", "lock_holder"]
+__all__ = [
+    "HEARTBEAT_S",
+    "LOCK",
+    "STALE_AFTER_S",
+    "RunLock",
+    "lock_holder",
+    "lock_owner",
+    "wait_for_foreign_lock",
+]
 
 #: The lock file of a run folder.
 LOCK = "train.lock"
 
+#: Seconds between two touches of a held lock file (read at each beat, so tests can shorten it).
+HEARTBEAT_S = 30.0
+
+#: A lock of another host whose mtime is older than this many seconds is stale: its owner missed
+#: four heartbeats, so it (or its machine) is gone.
+STALE_AFTER_S = 4 * HEARTBEAT_S
+
 #: A lock file without a readable pid this many seconds after it was created is left over, not
 #: one being written (its owner writes the pid right after creating it).
 _UNREADABLE_GRACE_S = 10.0
+
+#: The name of the heartbeat threads.
+_THREAD = "sb3-mqf lock heartbeat"
 
 
 def _pid_alive(pid: int) -> bool:
@@ -52,12 +76,54 @@ def _read(path: Path) -> tuple[int | None, str | None]:
     return int(words[0]), (words[1] if len(words) > 1 else None)
 
 
-def lock_holder(run_dir: str | Path) -> int | None:
-    """The pid of the live process on this host that holds the run's lock, else ``None``."""
-    pid, host = _read(Path(run_dir) / LOCK)
+def _age(path: Path) -> float | None:
+    """Seconds since the lock file was last touched; ``None`` when it is gone."""
+    try:
+        return time.time() - path.stat().st_mtime
+    except FileNotFoundError:
+        return None
+
+
+def _foreign(host: str | None) -> bool:
+    """Whether a lock's host is another one (a lock without a host is from before hosts, local)."""
+    return host not in (None, socket.gethostname())
+
+
+def lock_owner(run_dir: str | Path) -> tuple[int, str | None] | None:
+    """``(pid, host)`` of the holder of the run's lock, else ``None``.
+
+    A holder is a live process of this host, or one of another host whose
+    heartbeat is fresh (its pid cannot be checked from here).
+    """
+    path = Path(run_dir) / LOCK
+    pid, host = _read(path)
     if pid is None:
         return None
-    return pid if host not in (None, socket.gethostname()) or _pid_alive(pid) else None
+    if _foreign(host):
+        age = _age(path)
+        return (pid, host) if age is not None and age <= STALE_AFTER_S else None
+    return (pid, host) if _pid_alive(pid) else None
+
+
+def lock_holder(run_dir: str | Path) -> int | None:
+    """The pid of the holder of the run's lock (see :func:`lock_owner`), else ``None``."""
+    owner = lock_owner(run_dir)
+    return None if owner is None else owner[0]
+
+
+def wait_for_foreign_lock(run_dir: str | Path, poll_s: float = 5.0) -> tuple[int, str | None] | None:
+    """Wait while another host's lock on the run still has a fresh heartbeat, at most until it
+    would be stale; return the holder then (``None``: free, or stale and ready to be taken over).
+
+    A Ray task retried on another node comes within seconds of its node's death, before the dead
+    owner's lock goes stale; waiting here turns that retry into a take-over instead of a refusal.
+    """
+    deadline = time.monotonic() + STALE_AFTER_S + HEARTBEAT_S
+    owner = lock_owner(run_dir)
+    while owner is not None and _foreign(owner[1]) and time.monotonic() < deadline:
+        time.sleep(poll_s)
+        owner = lock_owner(run_dir)
+    return owner
 
 
 class RunLock:
@@ -70,6 +136,8 @@ class RunLock:
     def __init__(self, run_dir: str | Path):
         self.path = Path(run_dir) / LOCK
         self.held = False
+        self._stop = threading.Event()
+        self._heartbeat: threading.Thread | None = None
 
     def acquire(self) -> None:
         """Create the lock file, taking over a stale one; refuse a live one."""
@@ -85,26 +153,42 @@ class RunLock:
             with os.fdopen(fd, "w") as f:
                 f.write(me)
             self.held = True
+            self._stop.clear()
+            self._heartbeat = threading.Thread(target=self._beat, name=_THREAD, daemon=True)
+            self._heartbeat.start()
             return
         raise ZooError(f"cannot lock {self.path.parent}: its lock file {self.path} keeps changing")
+
+    def _beat(self) -> None:
+        """Touch the lock file until released, so other hosts see its owner is alive."""
+        while not self._stop.wait(HEARTBEAT_S):
+            try:
+                os.utime(self.path)
+            except OSError:  # gone or unreachable for now: the next beat tries again
+                pass
 
     def _take_over_if_stale(self) -> None:
         pid, host = _read(self.path)
         run = self.path.parent
         if pid is None:
-            try:
-                age = time.time() - self.path.stat().st_mtime
-            except FileNotFoundError:
+            age = _age(self.path)
+            if age is None:
                 return  # released in the meantime: try again
             if age < _UNREADABLE_GRACE_S:
                 raise ZooError(f"{run} is being locked by another process right now ({self.path})")
             owner = "no process"
-        else:
-            if host not in (None, socket.gethostname()):
+        elif _foreign(host):
+            age = _age(self.path)
+            if age is None:
+                return
+            if age <= STALE_AFTER_S:
                 raise ZooError(
-                    f"{run} is locked by process {pid} on host {host} ({self.path}); if no process "
-                    "trains it any more, delete the lock file and try again"
+                    f"{run} is locked by process {pid} on host {host} ({self.path}); it is taken over "
+                    f"automatically once its heartbeat stops for {STALE_AFTER_S:g} s, or delete the "
+                    "lock file if no process trains it any more"
                 )
+            owner = f"process {pid} on host {host}, no heartbeat for {age:.0f} s"
+        else:
             if _pid_alive(pid):
                 raise ZooError(
                     f"{run} is in use: process {pid} is training it (lock {self.path}); wait for it to "
@@ -117,8 +201,9 @@ class RunLock:
             os.replace(self.path, aside)
         except FileNotFoundError:
             return
-        moved, _ = _read(aside)
-        if moved != pid:  # a fresh lock was created between reading and moving: put it back
+        # A fresh lock created, or a foreign one touched, between reading and moving: put it back.
+        age = _age(aside)
+        if _read(aside) != (pid, host) or (_foreign(host) and age is not None and age <= STALE_AFTER_S):
             try:
                 os.link(aside, self.path)
             except OSError:
@@ -129,9 +214,13 @@ class RunLock:
         print(f"taking over the stale lock {self.path} (left by {owner})", file=sys.stderr)
 
     def release(self) -> None:
-        """Remove the lock file if this process holds it."""
+        """Stop the heartbeat and remove the lock file if this process holds it."""
         if self.held:
             self.held = False
+            self._stop.set()
+            if self._heartbeat is not None:
+                self._heartbeat.join()
+                self._heartbeat = None
             if _read(self.path)[0] == os.getpid():
                 self.path.unlink(missing_ok=True)
 

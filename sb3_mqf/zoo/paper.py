@@ -11,10 +11,16 @@ paper's appendix). Metric names are the keys our scenarios report:
 
 from __future__ import annotations
 
-__all__ = ["METHODS", "METRIC_NAMES", "PAPER", "TABLES"]
+__all__ = ["METHODS", "METRIC_NAMES", "PAPER", "TABLES", "method_order"]
 
 #: Methods in the paper's row order.
 METHODS = ("CQF", "CDDPG", "IQF", "IDDPG", "MQF", "MADDPG-Ind", "MADDPG-Team")
+
+
+def method_order(label: str) -> tuple[int, str]:
+    """Sort key of a method label: the paper's row order, then the others by name."""
+    return (METHODS.index(label) if label in METHODS else len(METHODS), label)
+
 
 #: Column headers of the metrics.
 METRIC_NAMES = {

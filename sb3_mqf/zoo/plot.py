@@ -1,9 +1,11 @@
 """``sb3-mqf plot``: learning curves like the paper's figures.
 
-For one env, each method's curve is the mean over its seeds of the greedy
-evaluation (team reward, or ``--metric``) against environment steps, with a
-95% confidence band over seeds (Student's t; no band for a single seed).
-Seeds are aligned on the evaluation steps they all have. Unfinished runs
+For one env (``--env``; without it, one PNG per env of the folder), each
+method's curve is the mean over its seeds of the greedy evaluation (team
+reward, or ``--metric``) against environment steps, with a 95% percentile
+bootstrap band over seeds (no band for a single seed), and the paper's final
+value of the method, where it has one, as a marker with its interval at the
+right edge. Seeds are aligned on the evaluation steps they all have. Unfinished runs
 (interrupted, killed, still training) are left out, with one line naming them;
 ``--include-unfinished`` keeps them, and marks their method ``*`` in the legend
 (such a run shortens its method's curve instead of skewing it).
@@ -11,6 +13,7 @@ Seeds are aligned on the evaluation steps they all have. Unfinished runs
 
 from __future__ import annotations
 
+import sys
 from collections import defaultdict
 from pathlib import Path
 from typing import Any
@@ -18,16 +21,16 @@ from typing import Any
 import numpy as np
 
 from sb3_mqf.zoo.errors import ZooError
-from sb3_mqf.zoo.paper import METHODS, METRIC_NAMES
+from sb3_mqf.zoo.paper import METRIC_NAMES, PAPER, method_order
 from sb3_mqf.zoo.run_folder import EVALUATIONS_NPZ, env_folder_name
 from sb3_mqf.zoo.runs import Run, check_one_budget, find_runs, split_unfinished
-from sb3_mqf.zoo.stats import mean_ci
+from sb3_mqf.zoo.stats import mean_band
 
 __all__ = ["curves", "plot_command", "plot_curves"]
 
 
 def curves(runs: list[Run], metric: str) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, int]]:
-    """``label -> (env steps, mean over seeds, CI half-width, n seeds)`` on the steps all seeds share."""
+    """``label -> (env steps, mean over seeds, seeds [n, T], n seeds)`` on the steps all seeds share."""
     by_label: dict[str, list[tuple[np.ndarray, np.ndarray]]] = defaultdict(list)
     for run in runs:
         by_label[run.label].append(run.curve(metric))
@@ -39,13 +42,8 @@ def curves(runs: list[Run], metric: str) -> dict[str, tuple[np.ndarray, np.ndarr
         if common.size == 0:
             continue
         table = np.stack([values[np.searchsorted(steps, common)] for steps, values in items])  # [seeds, T]
-        stats = [mean_ci(table[:, t]) for t in range(common.size)]
-        out[label] = (common, np.array([s[0] for s in stats]), np.array([s[1] for s in stats]), len(items))
+        out[label] = (common, table.mean(axis=0), table, len(items))
     return out
-
-
-def _order(label: str) -> tuple[int, str]:
-    return (METHODS.index(label) if label in METHODS else len(METHODS), label)
 
 
 def plot_curves(runs: list[Run], metric: str, output: str | Path, title: str | None = None) -> Path:
@@ -60,15 +58,34 @@ def plot_curves(runs: list[Run], metric: str, output: str | Path, title: str | N
         raise ZooError("the runs share no evaluation steps; nothing to plot")
     fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=120)
     unfinished = {run.label for run in runs if not run.complete}
-    for label in sorted(data, key=_order):
-        steps, mean, half, n = data[label]
+    right = max(float(steps[-1]) for steps, _, _, _ in data.values())
+    markers = False
+    for label in sorted(data, key=method_order):
+        steps, mean, table, n = data[label]
         name = f"{label}{'*' if label in unfinished else ''} ({n} seed{'s' if n > 1 else ''})"
         (line,) = ax.plot(steps, mean, label=name, linewidth=1.6)
         if n > 1:
-            ax.fill_between(steps, mean - half, mean + half, color=line.get_color(), alpha=0.2, linewidth=0)
-    ax.set_xlabel("environment steps")
+            low, high = mean_band(table)
+            ax.fill_between(steps, low, high, color=line.get_color(), alpha=0.2, linewidth=0)
+        paper = PAPER.get(label, {}).get((runs[0].env, metric))
+        if paper is not None:
+            markers = True
+            ax.errorbar(
+                [right * 1.02],
+                [paper[0]],
+                yerr=[paper[1]],
+                fmt="D",
+                color=line.get_color(),
+                markersize=4,
+                capsize=2,
+            )
+    ax.set_xlabel(
+        "environment steps" + ("  (◆ the paper's final values, at its full budget)" if markers else "")
+    )
     ax.set_ylabel(METRIC_NAMES.get(metric, metric))
-    ax.set_title(title or f"{runs[0].env}: greedy evaluation, mean and 95% CI over seeds", fontsize=9)
+    ax.set_title(
+        title or f"{runs[0].env}: greedy evaluation, mean and 95% bootstrap CI over seeds", fontsize=9
+    )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, title="* with unfinished runs" if unfinished else None, title_fontsize=7)
     fig.tight_layout()
@@ -79,6 +96,14 @@ def plot_curves(runs: list[Run], metric: str, output: str | Path, title: str | N
     return output
 
 
+def _has(run: Run, metric: str) -> bool:
+    try:
+        run.curve(metric)
+    except ZooError:
+        return False
+    return True
+
+
 def plot_command(args: Any) -> int:
     """Run ``sb3-mqf plot`` from parsed arguments."""
     runs = find_runs(args.log_folder, args.env)
@@ -87,9 +112,33 @@ def plot_command(args: Any) -> int:
     runs = [r for r in runs if (r.path / EVALUATIONS_NPZ).is_file()]
     runs = split_unfinished(runs, args.include_unfinished, "plot")
     if not runs:
-        raise ZooError(f"no finished, evaluated runs of {args.env} under {args.log_folder}")
+        which = args.env or "any env"
+        raise ZooError(f"no finished, evaluated runs of {which} under {args.log_folder}")
     check_one_budget(runs)
-    output = args.output or Path(args.log_folder) / f"{env_folder_name(args.env)}_{args.metric}.png"
-    path = plot_curves(runs, args.metric, output, args.title)
-    print(f"wrote {path} ({len(runs)} runs)")
+    envs = sorted({run.env for run in runs})
+    if args.env is None and args.output is not None and Path(args.output).suffix.lower() == ".png":
+        if len(envs) > 1:
+            raise ZooError(f"-o {args.output}: one PNG for {len(envs)} envs; pass --env, or a folder as -o")
+    if args.env is None:  # every env: those whose runs do not log the metric are passed over
+        logged = {env for env in envs if all(_has(run, args.metric) for run in runs if run.env == env)}
+        skipped = [env for env in envs if env not in logged]
+        if skipped:
+            print(
+                f"sb3-mqf plot: no {args.metric!r} in the runs of {', '.join(skipped)}; not plotted",
+                file=sys.stderr,
+            )
+        envs = [env for env in envs if env in logged]
+        if not envs:
+            raise ZooError(f"no runs under {args.log_folder} log the metric {args.metric!r}")
+    for env in envs:
+        of_env = [run for run in runs if run.env == env]
+        name = f"{env_folder_name(env)}_{args.metric}.png"
+        if args.output is None:
+            output = Path(args.log_folder) / name
+        elif Path(args.output).suffix.lower() == ".png":
+            output = Path(args.output)
+        else:
+            output = Path(args.output) / name
+        path = plot_curves(of_env, args.metric, output, args.title)
+        print(f"wrote {path} ({len(of_env)} runs)")
     return 0

@@ -7,23 +7,46 @@ Student's t half-width over seeds, and the number of seeds: ``80.12 ± 1.03
 else the mean of its last training-time evaluation. ``--paper`` adds the
 paper's number (mean ± 95% CI over its runs) after ours. Only complete runs
 count: unfinished ones are left out with one line naming them, or, with
-``--include-unfinished``, pooled in and their method marked ``*``.
+``--include-unfinished``, pooled in and their method marked ``*``. An interval
+of a bounded metric (success and balance rates) that would leave ``[0, 1]`` is
+clipped to it and written ``mean [low, high]``.
+
+``--statistics`` adds (:mod:`sb3_mqf.zoo.stats`): each table again as the
+interquartile mean over seeds with its percentile bootstrap interval; per
+scenario the env steps each method's mean greedy curve took to reach 90% of the
+paper's final MQF team reward, and its training time; and across scenarios the
+probabilities of improvement P(MQF > IQF) and P(MQF > the best DDPG-family
+method of each scenario), and each method's IQM of normalised team rewards
+(``(score - random) / (paper's best - random)``, a uniform random policy measured
+once per scenario and kept in ``<log_folder>/random_policy.json``), both with
+stratified bootstrap intervals.
 """
 
 from __future__ import annotations
 
 import math
 from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from sb3_mqf.zoo.algos import ALGOS
 from sb3_mqf.zoo.errors import ZooError
-from sb3_mqf.zoo.paper import METHODS, METRIC_NAMES, PAPER, TABLES
+from sb3_mqf.zoo.paper import METHODS, METRIC_NAMES, PAPER, TABLES, method_order
+from sb3_mqf.zoo.random_policy import cached_random_scores
 from sb3_mqf.zoo.runs import Run, check_one_budget, find_runs, split_unfinished
-from sb3_mqf.zoo.stats import mean_ci
+from sb3_mqf.zoo.stats import (
+    bootstrap_ci,
+    clipped_interval,
+    iqm,
+    mean_ci,
+    pooled_iqm,
+    probability_of_improvement,
+)
 
-__all__ = ["cell_values", "render_table", "report_command"]
+__all__ = ["cell_values", "render_aggregates", "render_efficiency", "render_table", "report_command"]
 
 
 def cell_values(runs: list[Run]) -> dict[tuple[str, str, str], list[float]]:
@@ -38,12 +61,31 @@ def cell_values(runs: list[Run]) -> dict[tuple[str, str, str], list[float]]:
     return out
 
 
+#: Metrics that are rates in [0, 1]: their intervals stay inside it.
+BOUNDED = {"success", "balanced"}
+
+#: The paper's actor-critic baselines, against which claim (a) compares MQF.
+DDPG_FAMILY = ("CDDPG", "IDDPG", "MADDPG-Ind", "MADDPG-Team")
+
 #: Labels of the methods the paper does not compare.
 BEYOND_PAPER = {spec.label for spec in ALGOS.values() if spec.beyond_paper}
 
 
-def _fmt(mean: float, half: float) -> str:
-    return f"{mean:.2f}" if math.isnan(half) else f"{mean:.2f} ± {half:.2f}"
+def _fmt(mean: float, half: float, metric: str = "reward") -> str:
+    if math.isnan(half):
+        return f"{mean:.2f}"
+    low, high = clipped_interval(mean, half, (0.0, 1.0) if metric in BOUNDED else None)
+    if (low, high) != (mean - half, mean + half):
+        return f"{mean:.2f} [{low:.2f}, {high:.2f}]"
+    return f"{mean:.2f} ± {half:.2f}"
+
+
+def _fmt_iqm(seeds: list[float]) -> str:
+    if not seeds:
+        return "–"
+    low, high = bootstrap_ci([seeds], pooled_iqm)
+    interval = "" if math.isnan(low) else f" [{low:.2f}, {high:.2f}]"
+    return f"{iqm(seeds):.2f}{interval} (n={len(seeds)})"
 
 
 def render_table(
@@ -52,9 +94,11 @@ def render_table(
     paper: bool = False,
     envs: list[str] | None = None,
     marked: set[str] | None = None,
+    cell: Callable[[list[float], str], str] | None = None,
 ) -> str:
     """One of the paper's tables as Markdown (rows: methods; columns: env x metric), only the
-    columns of ``envs`` when given; methods in ``marked`` (with unfinished runs) get a ``*``."""
+    columns of ``envs`` when given; methods in ``marked`` (with unfinished runs) get a ``*``.
+    ``cell(seeds, metric)`` writes a cell (default: mean ± t interval and the number of seeds)."""
     title, columns = TABLES[table]
     if envs is not None:
         columns = [column for column in columns if column[0] in envs]
@@ -67,11 +111,14 @@ def render_table(
         for env, _, metrics in columns:
             for metric in metrics:
                 seeds = values.get((label, env, metric), [])
-                mean, half, n = mean_ci(seeds)
-                ours = f"{_fmt(mean, half)} (n={n})" if n else "–"
+                if cell is not None:
+                    ours = cell(seeds, metric)
+                else:
+                    mean, half, n = mean_ci(seeds)
+                    ours = f"{_fmt(mean, half, metric)} (n={n})" if n else "–"
                 if paper:
                     ref = PAPER.get(label, {}).get((env, metric))
-                    ours += f" vs {_fmt(*ref)}" if ref is not None else " vs –"
+                    ours += f" vs {_fmt(*ref, metric)}" if ref is not None else " vs –"
                 cells.append(ours)
         lines.append("| " + " | ".join(cells) + " |")
     if not rows:
@@ -79,6 +126,141 @@ def render_table(
     beyond = [label for label in rows if label in BEYOND_PAPER]
     if beyond:
         lines += ["", f"Beyond the paper's methods (no paper number): {', '.join(beyond)}."]
+    return "\n".join(lines)
+
+
+def _short(env: str) -> str:
+    return next((short for _, columns in TABLES.values() for e, short, _ in columns if e == env), env)
+
+
+def _labels(values: dict[tuple[str, str, str], list[float]]) -> list[str]:
+    labels = {label for label, _, _ in values}
+    return [m for m in METHODS if m in labels] + sorted(labels - set(METHODS))
+
+
+def _envs(values: dict[tuple[str, str, str], list[float]]) -> list[str]:
+    order = [env for _, columns in TABLES.values() for env, _, _ in columns]
+    return [env for env in order if any(e == env for _, e, _ in values)]
+
+
+def _first_at(steps: np.ndarray, curve: np.ndarray, threshold: float) -> str:
+    """The first of ``steps`` where ``curve`` is at or above ``threshold``, or "not reached"."""
+    hit = np.flatnonzero(curve >= threshold)
+    return f"{int(steps[hit[0]]):,}" if hit.size else "not reached"
+
+
+def render_efficiency(runs: list[Run]) -> str:
+    """Per scenario and method: env steps for the mean greedy curve to reach 90% of the paper's
+    final MQF team reward, and to 90% of the curve's own best (where it levels off), its best
+    and last values, and the mean training time of a run."""
+    from sb3_mqf.zoo.plot import curves
+
+    lines = [
+        "### Sample efficiency and training time",
+        "",
+        "Mean greedy evaluation curve over seeds (team reward, on the steps all seeds share). "
+        "'90% of paper MQF': the first evaluation at or above 0.9 x the paper's final MQF team reward. "
+        "'90% of own best': the first at or above 90% of the way from the curve's first to its best value. "
+        "Time: mean wall-clock seconds of `learn` per run (evaluations included), on the hosts named.",
+        "",
+        "| scenario | method | seeds | 90% of paper MQF at | 90% of own best at | best (at) | last | time per run | hosts |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    by_env: dict[str, list[Run]] = defaultdict(list)
+    for run in runs:
+        by_env[run.env].append(run)
+    order = [env for _, columns in TABLES.values() for env, _, _ in columns]
+    for env in sorted(by_env, key=lambda e: (order.index(e) if e in order else len(order), e)):
+        paper_mqf = PAPER["MQF"].get((env, "reward"))
+        for label, (steps, mean, _, n) in sorted(
+            curves(by_env[env], "reward").items(), key=lambda kv: method_order(kv[0])
+        ):
+            timed = [r for r in by_env[env] if r.label == label and "training_seconds" in r.config]
+            to_paper = "–" if paper_mqf is None else _first_at(steps, mean, 0.9 * paper_mqf[0])
+            best = int(np.argmax(mean))
+            own = _first_at(steps, mean, mean[0] + 0.9 * (mean[best] - mean[0]))
+            hosts = (
+                ", ".join(sorted({str(r.config.get("machine", {}).get("host", "?")) for r in timed})) or "–"
+            )
+            time = "–"
+            if timed:
+                time = f"{np.mean([float(r.config['training_seconds']) for r in timed]) / 60:.1f} min"
+                time += f" (n={len(timed)})" if len(timed) != n else ""
+            lines.append(
+                f"| {_short(env)} | {label} | {n} | {to_paper} | {own} | {mean[best]:.2f} ({int(steps[best]):,}) "
+                f"| {mean[-1]:.2f} | {time} | {hosts} |"
+            )
+    return "\n".join(lines)
+
+
+def render_aggregates(
+    values: dict[tuple[str, str, str], list[float]], random: dict[str, dict[str, Any]]
+) -> str:
+    """Across scenarios: probabilities of improvement of MQF and each method's IQM of normalised
+    team rewards, with stratified bootstrap intervals (over each scenario's seeds)."""
+    envs = _envs(values)
+    reward = {
+        (label, env): np.asarray(v) for (label, env, metric), v in values.items() if metric == "reward" and v
+    }
+    lines = ["### Across scenarios", ""]
+
+    def poi(name: str, pairs: list[tuple[str, np.ndarray, np.ndarray]]) -> None:
+        if not pairs:
+            lines.append(f"| {name} | – | no scenario with runs of both |")
+            return
+        p, low, high = probability_of_improvement([x for _, x, _ in pairs], [y for _, _, y in pairs])
+        interval = "" if math.isnan(low) else f" [{low:.2f}, {high:.2f}]"
+        lines.append(f"| {name} | {p:.2f}{interval} | {', '.join(scen for scen, _, _ in pairs)} |")
+
+    lines += [
+        "Probability of improvement: the chance that a run of the first method beats one of the second on "
+        "the same scenario's final team reward (ties count half), averaged over the scenarios named; "
+        "95% stratified bootstrap interval.",
+        "",
+        "| comparison | P | scenarios |",
+        "|---|---|---|",
+    ]
+    poi(
+        "P(MQF > IQF)",
+        [
+            (_short(e), reward[("MQF", e)], reward[("IQF", e)])
+            for e in envs
+            if ("MQF", e) in reward and ("IQF", e) in reward
+        ],
+    )
+    best_ddpg = []
+    for env in envs:
+        family = [(float(reward[(m, env)].mean()), m) for m in DDPG_FAMILY if (m, env) in reward]
+        if ("MQF", env) in reward and family:
+            _, method = max(family)
+            best_ddpg.append((f"{_short(env)} ({method})", reward[("MQF", env)], reward[(method, env)]))
+    poi("P(MQF > best DDPG-family method)", best_ddpg)
+
+    lines += [
+        "",
+        "Normalised team reward, `(score - random) / (paper's best - random)` per scenario (1: the paper's "
+        "best method, 0: a uniform random policy, measured here); IQM over all runs of the scenarios named, "
+        "95% stratified bootstrap interval.",
+        "",
+        "| method | IQM of normalised team reward | runs | scenarios |",
+        "|---|---|---|---|",
+    ]
+    for label in _labels(values):
+        samples, names = [], []
+        for env in envs:
+            if (label, env) not in reward or env not in random:
+                continue
+            low = float(random[env]["metrics"]["reward"])
+            best = max(cells[(env, "reward")][0] for cells in PAPER.values() if (env, "reward") in cells)
+            samples.append((reward[(label, env)] - low) / (best - low))
+            names.append(_short(env))
+        if not samples:
+            continue
+        low, high = bootstrap_ci(samples, pooled_iqm)
+        interval = "" if math.isnan(low) else f" [{low:.2f}, {high:.2f}]"
+        lines.append(
+            f"| {label} | {iqm(np.concatenate(samples)):.2f}{interval} | {sum(map(len, samples))} | {', '.join(names)} |"
+        )
     return "\n".join(lines)
 
 
@@ -103,14 +285,33 @@ def report_command(args: Any) -> int:
         tables = [t for t in tables if any(env in envs for env, _, _ in TABLES[t][1])]
         if not tables:
             raise ZooError(f"--env {' '.join(envs)}: no column in table {args.table}")
-    intro = "Final greedy evaluation: mean ± 95% CI (Student's t over seeds), n = seeds" + (
-        "; after 'vs': the paper (mean ± 95% CI over its runs)." if args.paper else "."
+    intro = (
+        "Final greedy evaluation: mean ± 95% CI (Student's t over seeds; rates clipped to [0, 1] as [low, high]), n = seeds"
+        + ("; after 'vs': the paper (mean ± 95% CI over its runs)." if args.paper else ".")
     )
     if marked:
         intro += " \\* counts unfinished runs (--include-unfinished)."
-    text = (
-        intro + "\n\n" + "\n\n".join(render_table(t, values, args.paper, envs, marked) for t in tables) + "\n"
-    )
+    sections = [render_table(t, values, args.paper, envs, marked) for t in tables]
+    if args.statistics:
+        sections += [
+            render_table(t, values, False, envs, marked, lambda seeds, _: _fmt_iqm(seeds)).replace(
+                "### ", "### Interquartile mean [95% bootstrap CI] over seeds: ", 1
+            )
+            for t in tables
+        ]
+        shown = [run for run in runs if envs is None or run.env in envs]
+        sections.append(render_efficiency(shown))
+        env_kwargs = {
+            run.env: dict(run.config.get("hyperparams", {}).get("env_kwargs") or {}) for run in shown
+        }
+        paper_envs = {env for env, _ in PAPER["MQF"]}
+        random = cached_random_scores(
+            args.log_folder, {e: k for e, k in env_kwargs.items() if e in paper_envs}
+        )
+        sections.append(
+            render_aggregates({k: v for k, v in values.items() if envs is None or k[1] in envs}, random)
+        )
+    text = intro + "\n\n" + "\n\n".join(sections) + "\n"
     if args.output:
         Path(args.output).write_text(text)
         print(f"wrote {args.output}")

@@ -1,23 +1,47 @@
-"""95% confidence intervals with Student's t.
+"""Statistics over seeds and scenarios for ``evaluate``, ``plot`` and ``report``.
 
-The pipeline reports ``mean +- t_{0.975, n-1} * s / sqrt(n)`` (``s`` the sample
-standard deviation): over test episodes in ``sb3-mqf evaluate`` and over seeds
-in ``plot`` and ``report``. With few seeds (the paper has 3 to 10 runs) the
-t quantile matters: 12.71 for 2 runs, 4.30 for 3, against the normal 1.96.
+- :func:`mean_ci`: ``mean +- t_{0.975, n-1} * s / sqrt(n)`` (``s`` the sample
+  standard deviation), over test episodes in ``evaluate`` and over seeds in
+  ``report``. With few seeds the t quantile matters: 12.71 for 2 runs, 4.30
+  for 3, against the normal 1.96. :func:`clipped_interval` keeps it inside a bounded
+  metric's range.
+- :func:`iqm` and :func:`bootstrap_ci`: the interquartile mean and percentile
+  bootstrap intervals of Agarwal et al. (2021, "Deep RL at the edge of the
+  statistical precipice", the ``rliable`` library). Given several samples (one
+  per scenario, or per method and scenario), the bootstrap resamples each on
+  its own: the *stratified* bootstrap. It is SciPy's ``scipy.stats.bootstrap``:
+  ``rliable`` 1.2's dependency ``arch`` 7.2 does not import beside pandas 3
+  (``deprecate_kwarg()`` ``TypeError``). A percentile interval of a bounded
+  statistic stays within its bounds.
+- :func:`probability_of_improvement`: ``P(X > Y)``, the chance that a run of
+  one method beats a run of another on the same scenario (ties count half),
+  averaged over scenarios, as ``rliable`` defines it.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
-__all__ = ["mean_ci"]
+__all__ = [
+    "bootstrap_ci",
+    "clipped_interval",
+    "iqm",
+    "mean_band",
+    "mean_ci",
+    "pooled_iqm",
+    "probability_of_improvement",
+]
+
+#: Resamples of every bootstrap interval (rliable's default is 2 000 for aggregates).
+N_RESAMPLES = 10_000
 
 
 def mean_ci(values: Sequence[float] | np.ndarray, confidence: float = 0.95) -> tuple[float, float, int]:
-    """Mean and half-width of the t confidence interval of ``values``.
+    """Mean and half-width of the t confidence interval of ``values`` (see :func:`clipped_interval`).
 
     :return: ``(mean, half_width, n)``; the half-width is NaN for fewer than 2 values
     """
@@ -31,4 +55,114 @@ def mean_ci(values: Sequence[float] | np.ndarray, confidence: float = 0.95) -> t
     if n < 2:
         return mean, math.nan, n
     quantile = float(stats.t.ppf(0.5 + confidence / 2, n - 1))
-    return mean, quantile * float(x.std(ddof=1)) / math.sqrt(n), n
+    half = quantile * float(x.std(ddof=1)) / math.sqrt(n)
+    return mean, half, n
+
+
+def clipped_interval(mean: float, half: float, bounds: tuple[float, float] | None) -> tuple[float, float]:
+    """``(mean - half, mean + half)``, clipped to ``bounds`` when given."""
+    low, high = mean - half, mean + half
+    if bounds is not None:
+        low, high = max(low, bounds[0]), min(high, bounds[1])
+    return low, high
+
+
+def iqm(values: Sequence[float] | np.ndarray, axis: int | None = None) -> Any:
+    """Interquartile mean: the mean of the middle 50% of ``values`` (25% trimmed from each end),
+    of all values, or along ``axis``."""
+    from scipy import stats
+
+    x = np.asarray(values, dtype=np.float64)
+    if x.size == 0:
+        return math.nan
+    return stats.trim_mean(x if axis is not None else x.ravel(), 0.25, axis=axis if axis is not None else 0)
+
+
+def pooled_iqm(*samples: np.ndarray, axis: int = -1) -> Any:
+    """The IQM of several samples pooled (all runs of all scenarios), along ``axis``."""
+    return iqm(np.concatenate(samples, axis=axis), axis=axis)
+
+
+def bootstrap_ci(
+    samples: Sequence[Sequence[float] | np.ndarray],
+    statistic: Callable[..., Any],
+    confidence: float = 0.95,
+    seed: int = 0,
+) -> tuple[float, float]:
+    """Percentile bootstrap interval of ``statistic(*samples, axis=-1)``, each sample resampled on
+    its own (the stratified bootstrap).
+
+    :param samples: one array per stratum (scenario, or method and scenario); each needs at least
+        2 values, else the interval is ``(nan, nan)``
+    :param statistic: a vectorised function of the samples (one argument each) and ``axis``
+    """
+    from scipy import stats
+
+    arrays = [np.asarray(s, dtype=np.float64).ravel() for s in samples]
+    if not arrays or min(a.size for a in arrays) < 2:
+        return math.nan, math.nan
+    if all(np.all(a == a[0]) for a in arrays):  # no spread: SciPy warns and returns nan
+        value = float(statistic(*arrays, axis=-1))
+        return value, value
+    result = stats.bootstrap(
+        arrays,
+        statistic,
+        vectorized=True,
+        paired=False,
+        n_resamples=N_RESAMPLES,
+        confidence_level=confidence,
+        method="percentile",
+        rng=np.random.default_rng(seed),
+    )
+    return float(result.confidence_interval.low), float(result.confidence_interval.high)
+
+
+def mean_band(table: np.ndarray, confidence: float = 0.95, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Percentile bootstrap band of the mean over seeds of ``table`` ``[seeds, T]``, at each of the
+    ``T`` points (NaN with fewer than 2 seeds)."""
+    from scipy import stats
+
+    table = np.asarray(table, dtype=np.float64)
+    if table.shape[0] < 2:
+        nan = np.full(table.shape[1], np.nan)
+        return nan, nan.copy()
+    flat = np.all(table == table[:1], axis=0)  # no spread at a point: SciPy would give NaN there
+    result = stats.bootstrap(
+        (table,),
+        np.mean,
+        axis=0,
+        vectorized=True,
+        n_resamples=N_RESAMPLES,
+        confidence_level=confidence,
+        method="percentile",
+        rng=np.random.default_rng(seed),
+    )
+    low, high = np.asarray(result.confidence_interval.low), np.asarray(result.confidence_interval.high)
+    return np.where(flat, table[0], low), np.where(flat, table[0], high)
+
+
+def _p_better(x: np.ndarray, y: np.ndarray) -> Any:
+    """``P(X > Y) + P(X = Y) / 2`` over all pairs of a run of ``x`` and one of ``y`` (last axis)."""
+    diff = x[..., :, None] - y[..., None, :]
+    return ((diff > 0) + 0.5 * (diff == 0)).mean(axis=(-2, -1))
+
+
+def probability_of_improvement(
+    xs: Sequence[np.ndarray], ys: Sequence[np.ndarray], seed: int = 0
+) -> tuple[float, float, float]:
+    """``P(X > Y)`` averaged over scenarios, with its stratified bootstrap interval.
+
+    :param xs: per scenario, the final scores of method X's runs
+    :param ys: per scenario, those of method Y (same order)
+    :return: ``(probability, low, high)``
+    """
+    if len(xs) != len(ys) or not xs:
+        raise ValueError(f"need one array of X and of Y per scenario, got {len(xs)} and {len(ys)}")
+    k = len(xs)
+
+    def statistic(*arrays: np.ndarray, axis: int = -1) -> Any:
+        return np.mean([_p_better(arrays[i], arrays[k + i]) for i in range(k)], axis=0)
+
+    arrays = [np.asarray(a, dtype=np.float64).ravel() for a in (*xs, *ys)]
+    low, high = bootstrap_ci(arrays, statistic, seed=seed)
+    return float(statistic(*arrays)), low, high

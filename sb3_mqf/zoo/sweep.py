@@ -13,7 +13,8 @@ grid to done.
 A task whose worker process or node dies is retried by Ray (``max_retries``);
 the retry continues from the run's last checkpoint, which the sweep's runs
 write every ``--save-freq`` env steps (default: a tenth of the budget), and
-takes over the dead worker's run lock (:mod:`~sb3_mqf.zoo.locks`). Errors of
+takes over the dead worker's run lock (:mod:`~sb3_mqf.zoo.locks`; from another node, once the
+lock's heartbeat has stopped, which the retry waits for). Errors of
 the run itself (a :class:`~sb3_mqf.zoo.errors.ZooError`, a crash of the
 training code) are not retried: they would happen again.
 
@@ -39,7 +40,7 @@ from sb3_mqf.zoo.checkpoints import resume_candidates
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.hyperparams import entry_key
 from sb3_mqf.zoo.job import INTERRUPTED, TrainJob, check_job_options, run_job
-from sb3_mqf.zoo.locks import lock_holder
+from sb3_mqf.zoo.locks import wait_for_foreign_lock
 from sb3_mqf.zoo.run_folder import CONFIG, env_folder_name, load_config, write_config
 from sb3_mqf.zoo.runs import allocate_run_dirs, numbered_runs
 
@@ -133,12 +134,17 @@ def _run_cell(job: TrainJob) -> dict[str, Any]:
     """The Ray task of one cell: train the run, or continue it from its last checkpoint.
 
     A retry after a dead worker finds the checkpoint the worker wrote and the
-    lock it left (whose process no longer exists, so it is taken over).
+    lock it left: on the same node its process no longer exists, so it is taken
+    over; from another node it is taken over once its heartbeat has stopped
+    long enough, which this task waits for.
     """
     start = time.monotonic()
-    holder = lock_holder(job.run_dir)
-    if holder is not None:  # checked first: a new run's job removes its folder on errors
-        return _result(2, f"{job.run_dir} is in use: process {holder} holds its lock", None, False, start)
+    owner = wait_for_foreign_lock(job.run_dir)
+    if owner is not None:  # checked first: a new run's job removes its folder on errors
+        where = f" on host {owner[1]}" if owner[1] else ""
+        return _result(
+            2, f"{job.run_dir} is in use: process {owner[0]}{where} holds its lock", None, False, start
+        )
     resume = bool(resume_candidates(job.run_dir))
     try:
         code, message = run_job(job, resume=resume), None
@@ -329,7 +335,13 @@ def _report(args: Any, code: int) -> int:
     from sb3_mqf.zoo.report import report_command
 
     report = Namespace(
-        log_folder=args.log_folder, paper=False, table="all", env=None, output=None, include_unfinished=False
+        log_folder=args.log_folder,
+        paper=False,
+        table="all",
+        env=None,
+        output=None,
+        include_unfinished=False,
+        statistics=False,
     )
     try:
         report_command(report)
