@@ -107,7 +107,7 @@ def greedy_single_critic(policy: MlpQFunctional, obs: th.Tensor) -> tuple[th.Ten
     Why: a diagnostic; it shows what that reduction over ``[B, 1, 1, K]`` costs.
     """
     actions, features = policy.sampler.sample()
-    q = policy.coefficients(obs) @ features.T
+    q = policy.coefficients(obs) @ features
     q = q[:, 0] if q.shape[1] == 1 else q.amin(dim=1)
     values, best = q.max(dim=-1)
     return actions[best], values

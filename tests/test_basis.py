@@ -117,18 +117,19 @@ def test_sampler_shared_set_and_bank():
     basis = ActionBasis(2, 2)
     sampler = ActionSampler(basis, 50)
     actions, features = sampler.sample()
-    assert actions.shape == (50, 2) and features.shape == (50, 6)
+    assert actions.shape == (50, 2) and features.shape == (6, 50)  # feature-major, as scoring multiplies
     assert actions.abs().max() <= 1.0
-    assert th.allclose(features, basis(actions))
+    assert th.allclose(features, basis(actions).T)
     assert not th.equal(sampler.sample()[0], actions)  # fresh each call
     bank = ActionSampler(basis, 50, bank_size=200)
     actions, features = bank.sample()
-    assert th.allclose(features, basis(actions))
+    assert th.allclose(features, basis(actions).T)
     rows = (actions[:, None, :] == bank.bank_actions[None]).all(-1).any(-1)
     assert rows.all()  # every drawn action comes from the bank
     e1, _ = sampler.evaluation_set()
     e2, _ = ActionSampler(basis, 50).evaluation_set()
     assert th.equal(e1, e2)  # the evaluation set is fixed
+    assert th.equal(sampler.evaluation_set()[1], basis(e1).T)
 
 
 @pytest.mark.parametrize("bad", [0, -3, 2.5])

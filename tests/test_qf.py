@@ -75,9 +75,10 @@ def test_blocked_max_equals_the_max_in_one_piece(n_critics, values_per_block):
     whole.load_state_dict(blocked.state_dict())
     obs = th.rand(6, 2, 3)
     coefficients = blocked.coefficients(obs)
-    _, features = blocked.sampler.sample()
-    features = th.cat([features, features[:5]])  # repeated candidates: ties must go to the first copy
-    scores = (coefficients @ features.T).min(dim=1).values  # [B, N, K], the unblocked computation
+    candidates, features = blocked.sampler.sample()  # features feature-major, [n_terms, K]
+    th.testing.assert_close(features, blocked.basis(candidates).T)  # the row-major basis, transposed
+    features = th.cat([features, features[:, :5]], dim=1)  # repeated candidates: ties go to the first copy
+    scores = (coefficients @ features).min(dim=1).values  # [B, N, K], the unblocked computation
     values, best = blocked._best_candidates(coefficients, features)
     assert th.allclose(values, scores.max(-1).values) and th.equal(best, scores.argmax(-1))
     assert th.allclose(blocked._best_candidates(coefficients, features, with_index=False)[0], values)

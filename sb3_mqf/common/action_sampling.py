@@ -48,7 +48,7 @@ class ActionSampler(nn.Module):
         if bank_size is not None:
             bank = self._uniform(bank_size)
             self.register_buffer("bank_actions", bank, persistent=False)
-            self.register_buffer("bank_features", basis(bank), persistent=False)
+            self.register_buffer("bank_columns", basis.columns(bank.T), persistent=False)
 
     def _uniform(
         self, n: int, generator: th.Generator | None = None, device: th.device | None = None
@@ -56,14 +56,15 @@ class ActionSampler(nn.Module):
         return 2.0 * th.rand(n, self.basis.action_dim, generator=generator, device=device) - 1.0
 
     def sample(self) -> tuple[th.Tensor, th.Tensor]:
-        """A fresh shared set: actions ``[K, d]`` and basis values ``[K, n_terms]``."""
+        """A fresh shared set: actions ``[K, d]`` and basis values feature-major, ``[n_terms, K]``."""
         device = self.eval_actions.device
         if self.bank_size is None:
             actions = self._uniform(self.n_action_samples, device=device)
-            return actions, self.basis(actions)
+            return actions, self.basis.columns(actions.T)
         index = th.randint(self.bank_size, (self.n_action_samples,), device=device)
-        return self.bank_actions[index], self.bank_features[index]
+        return self.bank_actions[index], self.bank_columns.index_select(1, index)
 
     def evaluation_set(self) -> tuple[th.Tensor, th.Tensor]:
-        """The fixed set used for deterministic actions: actions ``[K, d]``, basis values ``[K, n_terms]``."""
-        return self.eval_actions, self.eval_features
+        """The fixed set used for deterministic actions: actions ``[K, d]``, basis values ``[n_terms, K]``
+        (a view of the saved ``[K, n_terms]`` buffer, whose layout checkpoints keep)."""
+        return self.eval_actions, self.eval_features.T

@@ -60,19 +60,20 @@ def _factor_positions(indices: th.Tensor, rank: int) -> th.Tensor:
 
 
 def _power_table(actions: th.Tensor, rank: int) -> th.Tensor:
-    """``a**n`` for ``n = 0..rank`` by repeated multiplication (cheaper than ``pow``); ``[..., d, rank + 1]``."""
+    """``a**n`` for ``n = 0..rank`` by repeated multiplication (cheaper than ``pow``); ``[d, rank + 1, K]``
+    from ``[d, K]``."""
     table = [th.ones_like(actions), actions]
     for _ in range(1, rank):
         table.append(table[-1] * actions)
-    return th.stack(table, dim=-1)
+    return th.stack(table, dim=1)
 
 
 def _legendre_table(actions: th.Tensor, rank: int) -> th.Tensor:
-    """``P_n(a)`` for ``n = 0..rank`` by Bonnet's recursion; shape ``[..., d, rank + 1]``."""
+    """``P_n(a)`` for ``n = 0..rank`` by Bonnet's recursion; ``[d, rank + 1, K]`` from ``[d, K]``."""
     table = [th.ones_like(actions), actions]
     for n in range(1, rank):
         table.append(((2 * n + 1) * actions * table[n] - n * table[n - 1]) / (n + 1))
-    return th.stack(table[: rank + 1], dim=-1)
+    return th.stack(table[: rank + 1], dim=1)
 
 
 class ActionBasis(nn.Module):
@@ -124,21 +125,27 @@ class ActionBasis(nn.Module):
             raise ValueError(
                 f"expected actions with last dimension {self.action_dim}, got shape {tuple(actions.shape)}"
             )
+        lead = actions.shape[:-1]
+        return self.columns(actions.reshape(-1, self.action_dim).T).T.reshape(*lead, self.n_terms)
+
+    def columns(self, actions: th.Tensor) -> th.Tensor:
+        """Basis values feature-major: ``[n_terms, K]`` for ``K`` actions given as ``[d, K]``.
+
+        The layout candidate scoring multiplies (``coefficients @ columns``), and the cheap one to
+        build: every factor of a term is a whole contiguous row of the power table, where the
+        row-major layout gathers a few scattered values per action (3x slower at 10 000 actions).
+        """
         if self.basis == "fourier":
-            phase = (math.pi / 2.0) * (actions @ self.indices.to(actions.dtype).T)
-            values = th.cat([th.cos(phase), th.sin(phase)], dim=-1)
+            phase = (math.pi / 2.0) * (self.indices.to(actions.dtype) @ actions)
+            values = th.cat([th.cos(phase), th.sin(phase)], dim=0)
         else:
-            table = (
-                _power_table(actions, self.rank)
-                if self.basis == "polynomial"
-                else _legendre_table(actions, self.rank)
-            )
-            flat = table.flatten(-2)  # [..., d * (rank + 1)]
-            # A term is the product of its rank factors: one gather per factor, multiplied in place.
-            values = flat.index_select(-1, self.factor_positions[0])
+            make_table = _power_table if self.basis == "polynomial" else _legendre_table
+            flat = make_table(actions, self.rank).flatten(0, 1)  # [d * (rank + 1), K]
+            # A term is the product of its rank factors: one row gather per factor, multiplied in place.
+            values = flat.index_select(0, self.factor_positions[0])
             for j in range(1, self.rank):
-                values.mul_(flat.index_select(-1, self.factor_positions[j]))
-        return values if self.unit_scale else values * self.scale.to(values.dtype)
+                values.mul_(flat.index_select(0, self.factor_positions[j]))
+        return values if self.unit_scale else values * self.scale.to(values.dtype).unsqueeze(-1)
 
     def extra_repr(self) -> str:
         return f"basis={self.basis}, action_dim={self.action_dim}, rank={self.rank}, n_terms={self.n_terms}"

@@ -170,7 +170,7 @@ class QFunctionalPolicy(AgentsPolicy):
             return self._best_candidates(self.coefficients(obs, target=True), features, with_index=False)[0]
         _, best = self._best_candidates(self.coefficients(obs), features)
         target_coefficients = self.coefficients(obs, target=True)  # [B, C, N, T]
-        return self._critic_min((target_coefficients * features[best].unsqueeze(1)).sum(dim=-1))
+        return self._critic_min((target_coefficients * features.T[best].unsqueeze(1)).sum(dim=-1))
 
     def _best_candidates(
         self, coefficients: th.Tensor, features: th.Tensor, with_index: bool = True
@@ -183,9 +183,9 @@ class QFunctionalPolicy(AgentsPolicy):
         plain Q-learning needs the value only) the cheaper ``amax`` serves and ``k`` is empty.
 
         :param coefficients: ``[B, n_critics, n_agents, n_terms]``
-        :param features: basis values of the candidates, ``[K, n_terms]``
+        :param features: basis values of the candidates, feature-major ``[n_terms, K]``
         """
-        n_candidates = len(features)
+        n_candidates = features.shape[1]
         lead = coefficients.shape[:-1]
         flat = coefficients.reshape(-1, coefficients.shape[-1])  # one product, not a batch of small ones
         rows = len(flat)
@@ -196,12 +196,13 @@ class QFunctionalPolicy(AgentsPolicy):
         buffer = None if th.is_grad_enabled() and flat.requires_grad else flat.new_empty(rows, block)
         values, best = th.empty(0), th.empty(0, dtype=th.long)
         for start in range(0, n_candidates, block):
-            chunk = features[start : start + block]
+            chunk = features[:, start : start + block]
+            size = chunk.shape[1]
             if buffer is None:
-                products = flat @ chunk.T
+                products = flat @ chunk
             else:
-                products = th.mm(flat, chunk.T, out=buffer[:, : len(chunk)])
-            scores = self._critic_min(products.view(*lead, len(chunk)))  # [B, N, block]
+                products = th.mm(flat, chunk, out=buffer[:, :size])
+            scores = self._critic_min(products.view(*lead, size))  # [B, N, block]
             if not with_index:
                 block_values = scores.amax(dim=-1)
                 values = block_values if start == 0 else th.maximum(values, block_values)
