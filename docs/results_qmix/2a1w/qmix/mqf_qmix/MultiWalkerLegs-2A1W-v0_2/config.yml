@@ -1,0 +1,69 @@
+algo: mqf_qmix
+label: MQF-QMIX
+env: MultiWalkerLegs-2A1W-v0
+env_folder: MultiWalkerLegs-2A1W-v0
+seed: 1
+run: '2'
+layout: agents
+n_agents: 2
+indices_per_copy: 2
+conf_file: /work/runner/v-bc5bfe5/lib/python3.11/site-packages/sb3_mqf/zoo_configs/mqf_qmix.yml
+conf_entry: MultiWalkerLegs-2A1W-v0
+hyperparams:
+  n_timesteps: 100000
+  policy: MlpQFunctional
+  n_envs: 1
+  mixer: qmix
+  share_parameters: false
+  learning_rate: 0.001
+  buffer_size: 500000
+  learning_starts: 1000
+  batch_size: 512
+  tau: 0.01
+  gamma: 0.99
+  train_freq: 50
+  gradient_steps: 1
+  noise_type: normal
+  noise_std: 0.1
+  exploration_initial_eps: 0.0
+  exploration_final_eps: 0.0
+  policy_kwargs: dict(net_arch=[256, 256], activation_fn=nn.Tanh, basis='polynomial',
+    rank=2, n_action_samples=10000)
+  full_n_timesteps: 10000000
+  exploration_fraction: 10.0
+schedules:
+  full_budget: 10000000
+  cut_budget: 100000
+  full_run_stopped_early: true
+  exploration_env_steps: 1000000
+timesteps:
+  env_steps:
+    n_timesteps: 100000
+    learning_starts: 1000
+    buffer_size: 500000
+    eval_freq: 10000
+    save_freq: null
+  sb3_timesteps:
+    n_timesteps: 200000
+    learning_starts: 2000
+    buffer_size: 1000000
+    eval_freq: 20000
+    save_freq: null
+keep_checkpoints: null
+eval_episodes: 5
+device: auto
+tensorboard_log: null
+command: sb3-mqf train --algo mqf_qmix --env MultiWalkerLegs-2A1W-v0 -n 100000 --seed
+  1 -f docs/results_qmix/2a1w/qmix --eval-freq 10000 --eval-episodes 5 --no-progress
+  --verbose 1 --log-interval 10 --hyperparams learning_starts:1000
+versions:
+  sb3_mqf: 0.1.0
+  stable_baselines3: 2.9.2
+  torch: 2.13.0+cpu
+  python: 3.11.7
+status: complete
+training_seconds: 186.8
+machine:
+  host: vm
+  cpus: 2
+  torch_threads: 1
