@@ -9,7 +9,8 @@
 # Within a plan line the seeds are interleaved across methods (seed 0 of each, then seed 1,
 # ...), so a campaign stopped early has balanced seeds. Each cell is
 # benchmarks/reproduce_cell.sh (COMMIT=1 commits its results as it finishes). Then
-# `sb3-mqf report -f docs/reproduction --paper` and benchmarks/reproduction_figures.sh.
+#   sb3-mqf report -f docs/reproduction --paper --statistics -o docs/reproduction/report.md
+#   sb3-mqf plot -f docs/reproduction -o docs/reproduction/figures [--metric success]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 list=0 only=
@@ -22,7 +23,7 @@ while [ $# -gt 0 ]; do
   esac
   shift
 done
-[ ${#tiers[@]} -gt 0 ] || { sed -n 2,11p "$0"; exit 2; }
+[ ${#tiers[@]} -gt 0 ] || { sed -n 2,13p "$0"; exit 2; }
 cells() {
   grep -v '^\s*#' benchmarks/reproduction_plan.txt | while read -r tier env budget seeds algos; do
     [ -n "$tier" ] || continue

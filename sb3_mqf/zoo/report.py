@@ -161,7 +161,7 @@ def render_efficiency(runs: list[Run]) -> str:
         "Mean greedy evaluation curve over seeds (team reward, on the steps all seeds share). "
         "'90% of paper MQF': the first evaluation at or above 0.9 x the paper's final MQF team reward. "
         "'90% of own best': the first at or above 90% of the way from the curve's first to its best value. "
-        "Time: mean wall-clock seconds of `learn` per run (evaluations included), on the hosts named.",
+        "Time: mean wall-clock minutes of `learn` per run (evaluations included), on the hosts named.",
         "",
         "| scenario | method | seeds | 90% of paper MQF at | 90% of own best at | best (at) | last | time per run | hosts |",
         "|---|---|---|---|---|---|---|---|---|",
@@ -264,6 +264,37 @@ def render_aggregates(
     return "\n".join(lines)
 
 
+def render_statistics(
+    runs: list[Run],
+    values: dict[tuple[str, str, str], list[float]],
+    tables: list[str],
+    envs: list[str] | None,
+    log_folder: str | Path,
+    marked: set[str] | None = None,
+) -> list[str]:
+    """The sections of ``--statistics``: IQM tables, sample efficiency, aggregates across scenarios."""
+    if envs is not None:
+        runs = [run for run in runs if run.env in envs]
+        values = {key: seeds for key, seeds in values.items() if key[1] in envs}
+    with_runs = {env for _, env, _ in values}
+    sections = [
+        render_table(t, values, False, envs, marked, lambda seeds, _: _fmt_iqm(seeds)).replace(
+            "### ", "### Interquartile mean [95% bootstrap CI] over seeds: ", 1
+        )
+        for t in tables
+        if any(column[0] in with_runs for column in TABLES[t][1])
+    ]
+    sections.append(render_efficiency(runs))
+    paper_envs = {env for env, _ in PAPER["MQF"]}
+    env_kwargs = {
+        run.env: dict(run.config.get("hyperparams", {}).get("env_kwargs") or {})
+        for run in runs
+        if run.env in paper_envs
+    }
+    sections.append(render_aggregates(values, cached_random_scores(log_folder, env_kwargs)))
+    return sections
+
+
 def report_command(args: Any) -> int:
     """Run ``sb3-mqf report`` from parsed arguments."""
     runs = find_runs(args.log_folder)
@@ -293,24 +324,7 @@ def report_command(args: Any) -> int:
         intro += " \\* counts unfinished runs (--include-unfinished)."
     sections = [render_table(t, values, args.paper, envs, marked) for t in tables]
     if args.statistics:
-        sections += [
-            render_table(t, values, False, envs, marked, lambda seeds, _: _fmt_iqm(seeds)).replace(
-                "### ", "### Interquartile mean [95% bootstrap CI] over seeds: ", 1
-            )
-            for t in tables
-        ]
-        shown = [run for run in runs if envs is None or run.env in envs]
-        sections.append(render_efficiency(shown))
-        env_kwargs = {
-            run.env: dict(run.config.get("hyperparams", {}).get("env_kwargs") or {}) for run in shown
-        }
-        paper_envs = {env for env, _ in PAPER["MQF"]}
-        random = cached_random_scores(
-            args.log_folder, {e: k for e, k in env_kwargs.items() if e in paper_envs}
-        )
-        sections.append(
-            render_aggregates({k: v for k, v in values.items() if envs is None or k[1] in envs}, random)
-        )
+        sections += render_statistics(runs, values, tables, envs, args.log_folder, marked)
     text = intro + "\n\n" + "\n\n".join(sections) + "\n"
     if args.output:
         Path(args.output).write_text(text)
