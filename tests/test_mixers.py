@@ -179,3 +179,14 @@ def test_qmix_on_standardised_states_stays_monotonic(d):
     qs.requires_grad_(True)
     mixer(qs, norm(states)).sum().backward()
     assert (qs.grad >= 0).all()
+
+
+def test_softmax_weights_are_their_own_method_in_plots_and_reports():
+    from sb3_mqf.zoo.algos import method_label
+
+    assert method_label("mqf", {"mixer": "vdn"}) == "MQF"
+    assert method_label("mqf_qmix", {"mixer": "qmix"}) == "MQF-QMIX"
+    assert method_label("mqf_qmix", {"mixer": "qmix", "mixer_kwargs": {"weights": "abs"}}) == "MQF-QMIX"
+    assert (
+        method_label("mqf", {"mixer": "qmix", "mixer_kwargs": {"weights": "softmax"}}) == "MQF-QMIX-softmax"
+    )

@@ -95,17 +95,22 @@ def method_label(algo: str, hyperparams: dict[str, Any]) -> str:
     """The paper's method name of a run, from what actually ran.
 
     A run of ``mqf`` with ``--hyperparams mixer:qmix`` is labelled ``MQF-QMIX``
-    (and one of ``maddpg`` with ``reward:team`` ``MADDPG-Team``), so plots and
+    (``MQF-QMIX-softmax`` with the softmax mixing weights, a different method), and
+    one of ``maddpg`` with ``reward:team`` ``MADDPG-Team``, so plots and
     reports group runs by the method, not by the folder they were logged in.
 
     :param algo: registered algorithm name
-    :param hyperparams: the run's hyperparameters (``mixer`` / ``reward`` decide the variant)
+    :param hyperparams: the run's hyperparameters (``mixer`` and its ``weights`` / ``reward`` decide the variant)
     """
     spec = ALGOS.get(algo)
     if spec is None:
         return algo
     if spec.class_path == "sb3_mqf:MQF":
-        return "MQF-QMIX" if str(hyperparams.get("mixer", "vdn")) == "qmix" else "MQF"
+        if str(hyperparams.get("mixer", "vdn")) != "qmix":
+            return "MQF"
+        mixer_kwargs = hyperparams.get("mixer_kwargs") or {}
+        softmax = isinstance(mixer_kwargs, dict) and mixer_kwargs.get("weights") == "softmax"
+        return "MQF-QMIX-softmax" if softmax else "MQF-QMIX"
     if spec.class_path == "sb3_mqf:MADDPG":
         return "MADDPG-Team" if str(hyperparams.get("reward", "individual")) == "team" else "MADDPG-Ind"
     if spec.class_path == "sb3_mqf:MATD3":
