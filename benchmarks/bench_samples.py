@@ -9,7 +9,7 @@ at the paper's sizes (3 x 256 tanh, one network per agent, batch 512).
 
 Run::
 
-    OMP_NUM_THREADS=1 nice -n 10 .venv/bin/python benchmarks/bench_samples.py --repeats 5
+    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_samples.py --repeats 31 --steps 5 --calls 100
 
 Results go to ``docs/results/bench_samples.json`` and a Markdown table is printed.
 """
@@ -88,19 +88,27 @@ def main() -> None:
     train: dict[str, list[float]] = {name: [] for name in configs}
     act: dict[str, list[float]] = {name: [] for name in configs}
     names = list(configs)
-    for repeat in range(args.repeats):
-        order = names[repeat % len(names) :] + names[: repeat % len(names)]
-        for name in order:
-            train[name].append(time_train(models[name], args.steps))
-            act[name].append(time_act(models[name], args.calls))
+    # Training and acting are timed in separate loops (a gradient step evicts what acting keeps in
+    # cache), each configuration right after the others in every repeat, so that a ratio of two
+    # timings of one repeat compares them under the same load; the medians of these paired ratios
+    # are what the table reports.
+    for timings, time_one, count in ((train, time_train, args.steps), (act, time_act, args.calls)):
+        for repeat in range(args.repeats):
+            for name in names[repeat % len(names) :] + names[: repeat % len(names)]:
+                timings[name].append(time_one(models[name], count))
     result = {
         name: {"train_ms": 1e3 * statistics.median(train[name]), "act_ms": 1e3 * statistics.median(act[name])}
         for name in names
     }
     for kind in ("blocked", "one piece"):
-        base = result[f"1000 {kind}"]
-        for key in ("train_ms", "act_ms"):
-            result[f"10000 {kind}"][key.replace("_ms", "_ratio")] = result[f"10000 {kind}"][key] / base[key]
+        for key, timings in (("train", train), ("act", act)):
+            ratios = [
+                big / small
+                for big, small in zip(timings[f"10000 {kind}"], timings[f"1000 {kind}"], strict=True)
+            ]
+            quartiles = statistics.quantiles(ratios, n=4)
+            result[f"10000 {kind}"][f"{key}_ratio"] = statistics.median(ratios)
+            result[f"10000 {kind}"][f"{key}_ratio_quartiles"] = [quartiles[0], quartiles[2]]
     meta = {
         "env": ENV_ID,
         "threads": th.get_num_threads(),
@@ -112,14 +120,23 @@ def main() -> None:
     }
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps({"meta": meta, "results": result}, indent=2))
-    print("| samples | max | train step ms | x 1000 | act ms | x 1000 |")
+    print("| samples | max | train step ms | x 1000 (quartiles) | act ms | x 1000 (quartiles) |")
     print("|---|---|---|---|---|---|")
     for name in names:
         n, kind = name.split(" ", 1)
         r = result[name]
-        ratio_t = f"{r['train_ratio']:.2f}" if "train_ratio" in r else "1"
-        ratio_a = f"{r['act_ratio']:.2f}" if "act_ratio" in r else "1"
-        print(f"| {n} | {kind} | {r['train_ms']:.1f} | {ratio_t} | {r['act_ms']:.2f} | {ratio_a} |")
+        ratio = {key: ratio_cell(r, key) for key in ("train", "act")}
+        print(
+            f"| {n} | {kind} | {r['train_ms']:.1f} | {ratio['train']} | {r['act_ms']:.2f} | {ratio['act']} |"
+        )
+
+
+def ratio_cell(result: dict, key: str) -> str:
+    """``median (q1-q3)`` of the paired ratios, ``1`` for the reference row."""
+    if f"{key}_ratio" not in result:
+        return "1"
+    low, high = result[f"{key}_ratio_quartiles"]
+    return f"{result[f'{key}_ratio']:.2f} ({low:.2f}-{high:.2f})"
 
 
 if __name__ == "__main__":
