@@ -7,10 +7,13 @@ import pytest
 import torch as th
 from algorithms import LANDMARKS, Case
 from bandits import TeamQuadraticGame
+from gymnasium import spaces
 
 from sb3_mqf import FACMAC
 from sb3_mqf.common.buffers import JointReplayBufferSamples
 from sb3_mqf.envs import make_vec_env
+from sb3_mqf.facmac.policies import FACMACPolicy
+from sb3_mqf.maddpg.policies import ActorCriticAgentsPolicy, MADDPGPolicy
 from sb3_mqf.zoo.algos import ALGOS, method_label
 from sb3_mqf.zoo.paper import METHODS
 
@@ -241,5 +244,11 @@ def test_bad_input_is_refused_with_clear_errors():
         small_model(mixer_kwargs=dict(depth=2))
     with pytest.raises(ValueError, match=r"agents layout"):
         FACMAC("MlpPolicy", "Pendulum-v1")
-    with pytest.raises(NotImplementedError, match=r"actor_loss"):
-        small_model().policy.actor_losses(th.zeros(1, 2, 2), th.zeros(1, 2, 2))
+
+
+def test_facmac_shares_the_actors_and_critics_but_not_maddpgs_per_agent_losses():
+    # The shared base leaves what a critic sees to each policy, so it cannot be built alone.
+    assert not issubclass(FACMACPolicy, MADDPGPolicy)
+    assert not hasattr(small_model().policy, "actor_losses")
+    with pytest.raises(TypeError, match=r"abstract"):
+        ActorCriticAgentsPolicy(spaces.Box(-1, 1, (2,)), spaces.Box(-1, 1, (2,)), lambda _: 1e-3, n_agents=2)

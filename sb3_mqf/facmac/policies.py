@@ -1,7 +1,7 @@
 """FACMAC policy: decentralised deterministic actors, per-agent critics and a state-conditioned mixer.
 
 All tensors are ``[batch, n_agents, ...]`` (joint transitions of the agents layout).
-The actors are MADDPG's (:class:`~sb3_mqf.maddpg.policies.MADDPGPolicy`: one
+The actors are MADDPG's (:class:`~sb3_mqf.maddpg.policies.ActorCriticAgentsPolicy`: one
 :class:`~sb3_mqf.common.torch_layers.BatchedMlp`, one member per agent, ``tanh``
 output). The critics are factored: critic ``i`` sees only agent ``i``'s observation
 and action, and a mixer (:func:`~sb3_mqf.common.mixers.make_mixer`, the module MQF
@@ -31,10 +31,10 @@ from stable_baselines3.common.type_aliases import Schedule
 from torch import nn
 
 from sb3_mqf.common.mixers import RunningStateNorm, make_mixer
-from sb3_mqf.maddpg.policies import MADDPGPolicy
+from sb3_mqf.maddpg.policies import ActorCriticAgentsPolicy
 
 
-class FACMACPolicy(MADDPGPolicy):
+class FACMACPolicy(ActorCriticAgentsPolicy):
     """Actors, factored critics, mixer and their target copies for ``n_agents`` homogeneous agents.
 
     :param observation_space: one agent's observation space (the agents layout's)
@@ -184,10 +184,6 @@ class FACMACPolicy(MADDPGPolicy):
         mu = self.actions(obs)
         loss = -self.total_q(obs, mu).mean()
         return loss + action_reg * mu.square().mean() if action_reg else loss
-
-    def actor_losses(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
-        """MADDPG's per-agent losses do not apply: FACMAC's actors share one loss, :meth:`actor_loss`."""
-        raise NotImplementedError("FACMAC trains all actors on one loss: use actor_loss(obs)")
 
     # -- SB3 plumbing ----------------------------------------------------------
 

@@ -1,4 +1,5 @@
-"""MADDPG policy: decentralised deterministic actors and centralised critics, ``n_critics`` per agent.
+"""Actor-critic policies of the agents layout: decentralised deterministic actors, ``n_critics`` critics
+per agent (:class:`ActorCriticAgentsPolicy`), and MADDPG's centralised critics (:class:`MADDPGPolicy`).
 
 All tensors are ``[batch, n_agents, ...]`` (joint transitions of the agents
 layout). The ``N`` actors and the ``N`` critics are each ONE batched network
@@ -27,6 +28,7 @@ rescales what :meth:`predict` returns to the env's box).
 
 from __future__ import annotations
 
+from abc import abstractmethod
 from typing import Any
 
 import torch as th
@@ -41,8 +43,10 @@ from sb3_mqf.common.torch_layers import BatchedMlp
 DEFAULT_NET_ARCH = (256, 256, 256)
 
 
-class MADDPGPolicy(AgentsPolicy):
-    """Actors, centralised critics and their target copies for ``n_agents`` homogeneous agents.
+class ActorCriticAgentsPolicy(AgentsPolicy):
+    """Deterministic actors, ``n_critics`` critics per agent and their target copies, each kind one
+    batched network; what a critic sees is the subclass's (:attr:`critic_in_dim`, :meth:`critic_input`),
+    and so is the actors' loss, which the algorithm's ``train`` computes.
 
     :param observation_space: one agent's observation space (the agents layout's)
     :param action_space: one agent's (bounded Box) action space
@@ -96,10 +100,9 @@ class MADDPGPolicy(AgentsPolicy):
         return 1 if self.share_parameters else self.n_agents
 
     @property
+    @abstractmethod
     def critic_in_dim(self) -> int:
-        """Size of one critic input: ``N * obs_dim + N * action_dim`` (``+ N`` for a shared critic)."""
-        n = self.n_agents
-        return n * self.obs_dim + n * self.action_dim + (n if self.share_parameters else 0)
+        """Size of one critic input."""
 
     def _make_actor(self) -> BatchedMlp:
         return BatchedMlp(
@@ -134,24 +137,9 @@ class MADDPGPolicy(AgentsPolicy):
         """
         return th.tanh(self._members(self.actor_target if target else self.actor, self.agent_inputs(obs)))
 
+    @abstractmethod
     def critic_input(self, obs: th.Tensor, joint_actions: th.Tensor) -> th.Tensor:
-        """The input of every agent's critic, ``[B, N, critic_in_dim]``; row ``i`` is critic ``i``'s.
-
-        :param obs: observations ``[B, N, obs_dim]``; every critic sees all of them
-        :param joint_actions: ``[B, N, action_dim]`` (one joint action for all critics) or
-            ``[B, N, N, action_dim]`` (critic ``i`` gets the joint action ``joint_actions[:, i]``)
-        :return: rows ``[o_1..o_N, a_1..a_N]`` (plus ``onehot(i)`` for a shared critic)
-        """
-        batch, n = obs.shape[0], self.n_agents
-        states = obs.reshape(batch, 1, n * self.obs_dim).float().expand(batch, n, -1)
-        if joint_actions.dim() == 3:
-            acts = joint_actions.reshape(batch, 1, n * self.action_dim).float().expand(batch, n, -1)
-        else:
-            acts = joint_actions.reshape(batch, n, n * self.action_dim).float()
-        parts = [states, acts]
-        if self.share_parameters:
-            parts.append(self.one_hot_ids(batch, states))
-        return th.cat(parts, dim=-1)
+        """The input of every agent's critic, ``[B, N, critic_in_dim]``; row ``i`` is critic ``i``'s."""
 
     def all_q_values(self, obs: th.Tensor, joint_actions: th.Tensor, target: bool = False) -> th.Tensor:
         """``Q_ki(o_1..o_N, a_1..a_N)`` of every critic ``k`` of every agent ``i``, ``[B, n_critics, N]``.
@@ -177,6 +165,53 @@ class MADDPGPolicy(AgentsPolicy):
         """
         return self.all_q_values(obs, joint_actions, target)[:, 0]
 
+    # -- acting ----------------------------------------------------------------
+
+    def act(self, obs: th.Tensor, deterministic: bool) -> th.Tensor:
+        """The actors' actions; they are deterministic, exploration noise is added by the algorithm."""
+        return self.actions(obs)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        return {**super()._get_constructor_parameters(), "n_critics": self.n_critics}
+
+    def set_training_mode(self, mode: bool) -> None:
+        self.actor.train(mode)
+        self.critic.train(mode)
+        self.training = mode
+
+
+class MADDPGPolicy(ActorCriticAgentsPolicy):
+    """MADDPG's actors and centralised critics for ``n_agents`` homogeneous agents: critic ``i`` sees
+    every observation and every action, and actor ``i`` ascends critic ``i`` through its own action.
+
+    Takes :class:`ActorCriticAgentsPolicy`'s arguments.
+    """
+
+    @property
+    def critic_in_dim(self) -> int:
+        """Size of one critic input: ``N * obs_dim + N * action_dim`` (``+ N`` for a shared critic)."""
+        n = self.n_agents
+        return n * self.obs_dim + n * self.action_dim + (n if self.share_parameters else 0)
+
+    def critic_input(self, obs: th.Tensor, joint_actions: th.Tensor) -> th.Tensor:
+        """The input of every agent's critic, ``[B, N, critic_in_dim]``; row ``i`` is critic ``i``'s.
+
+        :param obs: observations ``[B, N, obs_dim]``; every critic sees all of them
+        :param joint_actions: ``[B, N, action_dim]`` (one joint action for all critics) or
+            ``[B, N, N, action_dim]`` (critic ``i`` gets the joint action ``joint_actions[:, i]``)
+        :return: rows ``[o_1..o_N, a_1..a_N]`` (plus ``onehot(i)`` for a shared critic)
+        """
+        batch, n = obs.shape[0], self.n_agents
+        states = obs.reshape(batch, 1, n * self.obs_dim).float().expand(batch, n, -1)
+        if joint_actions.dim() == 3:
+            acts = joint_actions.reshape(batch, 1, n * self.action_dim).float().expand(batch, n, -1)
+        else:
+            acts = joint_actions.reshape(batch, n, n * self.action_dim).float()
+        parts = [states, acts]
+        if self.share_parameters:
+            parts.append(self.one_hot_ids(batch, states))
+        return th.cat(parts, dim=-1)
+
     def actor_losses(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
         """Each agent's deterministic policy-gradient loss ``-E[Q_i(o, a_1..mu_i(o_i)..a_N)]``, ``[N]``
         (through the first critic of each agent, as TD3's actor).
@@ -193,20 +228,6 @@ class MADDPGPolicy(AgentsPolicy):
         own = th.eye(n, dtype=th.bool, device=mu.device).reshape(1, n, n, 1)  # [1, critic, agent, 1]
         joint = th.where(own, mu.unsqueeze(1), actions.float().unsqueeze(1))  # [B, critic, agent, d]
         return -self.q_values(obs, joint).mean(dim=0)
-
-    # -- acting ----------------------------------------------------------------
-
-    def act(self, obs: th.Tensor, deterministic: bool) -> th.Tensor:
-        """The actors' actions; they are deterministic, exploration noise is added by the algorithm."""
-        return self.actions(obs)
-
-    def _get_constructor_parameters(self) -> dict[str, Any]:
-        return {**super()._get_constructor_parameters(), "n_critics": self.n_critics}
-
-    def set_training_mode(self, mode: bool) -> None:
-        self.actor.train(mode)
-        self.critic.train(mode)
-        self.training = mode
 
 
 MlpPolicy = MADDPGPolicy
