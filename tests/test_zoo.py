@@ -27,6 +27,7 @@ from sb3_mqf.zoo.safe_eval import safe_eval
 from sb3_mqf.zoo.stats import (
     bootstrap_ci,
     clipped_interval,
+    end_trend,
     iqm,
     mean_ci,
     pooled_iqm,
@@ -217,6 +218,22 @@ def test_iqm_bootstrap_and_probability_of_improvement():
     )
     assert p == 0.75 and low == 0.75 and high == 0.75  # every resample keeps both scenarios' order
     assert clipped_interval(0.98, 0.05, (0.0, 1.0)) == pytest.approx((0.93, 1.0))
+
+
+def test_end_trend_tests_the_seeds_slopes_over_the_last_quarter():
+    steps = np.arange(1, 21) * 1000.0
+    rng = np.random.default_rng(0)
+    noise = rng.normal(0.0, 1.0, (5, 20))
+    # Flat until 15 000 steps, then climbing 2 per 1 000: still rising, by about 10 over the last 5 000.
+    climbing = np.where(steps > 15_000, (steps - 15_000) / 500.0, 0.0) + noise
+    change, p = end_trend(steps, climbing)
+    assert p < 0.01 and change == pytest.approx(10.0, abs=2.5)
+    # Climbing early, flat over the last quarter: not rising, whatever the early climb.
+    levelled = np.minimum(steps / 500.0, 20.0) + noise
+    change, p = end_trend(steps, levelled)
+    assert p > 0.05 and abs(change) < 2.5
+    assert end_trend(steps, climbing[:1]) is None  # one seed: no test
+    assert end_trend(steps[:3], climbing[:, :3]) is None  # under 3 points in the last quarter
 
 
 def test_cli_end_to_end(tmp_path, monkeypatch, capsys):

@@ -40,6 +40,7 @@ from sb3_mqf.zoo.runs import Run, check_one_budget, find_runs, split_unfinished
 from sb3_mqf.zoo.stats import (
     bootstrap_ci,
     clipped_interval,
+    end_trend,
     iqm,
     mean_ci,
     pooled_iqm,
@@ -152,7 +153,8 @@ def _first_at(steps: np.ndarray, curve: np.ndarray, threshold: float) -> str:
 def render_efficiency(runs: list[Run]) -> str:
     """Per scenario and method: env steps for the mean greedy curve to reach 90% of the paper's
     final MQF team reward, and to 90% of the curve's own best (where it levels off), its best
-    and last values, and the mean training time of a run."""
+    and last values, whether it is still rising when the budget ends, and the mean training
+    time of a run."""
     from sb3_mqf.zoo.plot import curves
 
     lines = [
@@ -161,10 +163,14 @@ def render_efficiency(runs: list[Run]) -> str:
         "Mean greedy evaluation curve over seeds (team reward, on the steps all seeds share). "
         "'90% of paper MQF': the first evaluation at or above 0.9 x the paper's final MQF team reward. "
         "'90% of own best': the first at or above 90% of the way from the curve's first to its best value. "
+        "'Rising at the end': each seed's least-squares slope over the last quarter of the budget, "
+        "their mean as the change over that quarter, and a one-sided t-test of the slopes > 0; "
+        "'yes' at p < 0.05. "
         "Time: mean wall-clock minutes of `learn` per run (evaluations included), on the hosts named.",
         "",
-        "| scenario | method | seeds | 90% of paper MQF at | 90% of own best at | best (at) | last | time per run | hosts |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| scenario | method | seeds | 90% of paper MQF at | 90% of own best at | best (at) | last "
+        "| rising at the end | time per run | hosts |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     by_env: dict[str, list[Run]] = defaultdict(list)
     for run in runs:
@@ -172,7 +178,7 @@ def render_efficiency(runs: list[Run]) -> str:
     order = [env for _, columns in TABLES.values() for env, _, _ in columns]
     for env in sorted(by_env, key=lambda e: (order.index(e) if e in order else len(order), e)):
         paper_mqf = PAPER["MQF"].get((env, "reward"))
-        for label, (steps, mean, _, n) in sorted(
+        for label, (steps, mean, table, n) in sorted(
             curves(by_env[env], "reward").items(), key=lambda kv: method_order(kv[0])
         ):
             timed = [r for r in by_env[env] if r.label == label and "training_seconds" in r.config]
@@ -186,9 +192,13 @@ def render_efficiency(runs: list[Run]) -> str:
             if timed:
                 time = f"{np.mean([float(r.config['training_seconds']) for r in timed]) / 60:.1f} min"
                 time += f" (n={len(timed)})" if len(timed) != n else ""
+            trend = end_trend(steps, table)
+            rising = "–"
+            if trend is not None:
+                rising = f"{'yes' if trend[1] < 0.05 else 'no'} ({trend[0]:+.2f}, p={trend[1]:.2f})"
             lines.append(
                 f"| {_short(env)} | {label} | {n} | {to_paper} | {own} | {mean[best]:.2f} ({int(steps[best]):,}) "
-                f"| {mean[-1]:.2f} | {time} | {hosts} |"
+                f"| {mean[-1]:.2f} | {rising} | {time} | {hosts} |"
             )
     return "\n".join(lines)
 

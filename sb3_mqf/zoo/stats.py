@@ -16,6 +16,9 @@
 - :func:`probability_of_improvement`: ``P(X > Y)``, the chance that a run of
   one method beats a run of another on the same scenario (ties count half),
   averaged over scenarios, as ``rliable`` defines it.
+- :func:`end_trend`: whether a learning curve is still rising when its budget ends,
+  tested on the seeds' slopes (the seeds are the independent unit; points of one
+  curve are not).
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ import numpy as np
 __all__ = [
     "bootstrap_ci",
     "clipped_interval",
+    "end_trend",
     "iqm",
     "mean_band",
     "mean_ci",
@@ -139,6 +143,27 @@ def mean_band(table: np.ndarray, confidence: float = 0.95, seed: int = 0) -> tup
     )
     low, high = np.asarray(result.confidence_interval.low), np.asarray(result.confidence_interval.high)
     return np.where(flat, table[0], low), np.where(flat, table[0], high)
+
+
+def end_trend(steps: np.ndarray, table: np.ndarray, tail: float = 0.25) -> tuple[float, float] | None:
+    """Change over the last ``tail`` of the budget and its one-sided p-value of "rising".
+
+    Each seed's curve (a row of ``table`` ``[seeds, T]``, at ``steps``) gets a least-squares
+    line over its evaluations after ``(1 - tail) * steps[-1]``; the change is the mean slope
+    times that span, and the p-value is a one-sample t-test of the slopes against 0, on the
+    alternative that they are positive. ``None`` with fewer than 2 seeds or 3 points.
+    """
+    from scipy import stats
+
+    steps, table = np.asarray(steps, dtype=np.float64), np.asarray(table, dtype=np.float64)
+    last = steps > (1.0 - tail) * steps[-1]
+    if table.shape[0] < 2 or last.sum() < 3:
+        return None
+    slopes = np.polyfit(steps[last], table[:, last].T, deg=1)[0]  # one line per seed
+    change = float(slopes.mean() * (steps[-1] - (1.0 - tail) * steps[-1]))
+    if np.all(slopes == slopes[0]):  # no spread: the t statistic is undefined
+        return change, 0.0 if slopes[0] > 0 else 1.0
+    return change, float(stats.ttest_1samp(slopes, 0.0, alternative="greater").pvalue)
 
 
 def _p_better(x: np.ndarray, y: np.ndarray) -> Any:
