@@ -7,22 +7,24 @@
 # schedules), a greedy evaluation of 10 episodes every 5 000 env steps on the landmark scenarios
 # and every 10 000 elsewhere, and a checkpoint every tenth of the budget. A run stopped part-way
 # is resumed from its checkpoint by calling this again; a finished one is not trained again.
-# The final model is then evaluated greedily on a separate seed (1000) over 1 000 episodes
-# (100 on the walker legs), and the run's small files (config, evaluations, final evaluation,
-# monitor) are copied to $OUT/<scenario>/<algo>/seed<SEED>/ (OUT default docs/reproduction);
+# The final model is then evaluated greedily on a separate seed (1000) over 1 000 episodes in
+# 10 env copies; on the walker legs over 100 episodes in 100 copies, one episode each, since
+# every episode of a multiwalker copy starts alike (docs/scenarios.md). The run's small files
+# (config, evaluations, final evaluation, monitor) are copied to
+# $OUT/<scenario>/<algo>/seed<SEED>/ (OUT default docs/reproduction);
 # with COMMIT=1 they are committed at once. LOGS (default logs/reproduction) holds the run
 # folders; SB3MQF (default .venv/bin/sb3-mqf) is the command. OMP_NUM_THREADS=1 unless set.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-[ $# -eq 4 ] || { sed -n 2,15p "$0"; exit 2; }
+[ $# -eq 4 ] || { sed -n 2,16p "$0"; exit 2; }
 ENV=$1 ALGO=$2 SEED=$3 BUDGET=$4
 SB3MQF=${SB3MQF:-.venv/bin/sb3-mqf}
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 scenario=$(benchmarks/scenario_dir.sh "$ENV")
 case $ENV in
-  LandmarkCapture-*) eval_freq=5000 final=1000 ;;
-  MultiWalkerLegs-*) eval_freq=10000 final=100 ;;
-  *) eval_freq=10000 final=1000 ;;
+  LandmarkCapture-*) eval_freq=5000 final=1000 copies=10 ;;
+  MultiWalkerLegs-*) eval_freq=10000 final=100 copies=100 ;;
+  *) eval_freq=10000 final=1000 copies=10 ;;
 esac
 folder=${LOGS:-logs/reproduction}/$scenario/seed$SEED
 run=$folder/$ALGO/${ENV}_1
@@ -38,7 +40,7 @@ if [ "$(status)" != complete ]; then
   fi
 fi
 [ "$(status)" = complete ] || { echo "$run: not complete (status $(status)); run this again to resume" >&2; exit 1; }
-[ -f "$run/final_evaluation.json" ] || "$SB3MQF" evaluate "$run" -n "$final" --n-envs 10 --seed 1000 > /dev/null
+[ -f "$run/final_evaluation.json" ] || "$SB3MQF" evaluate "$run" -n "$final" --n-envs "$copies" --seed 1000 > /dev/null
 mkdir -p "$dest"
 cp "$run"/config.yml "$run"/evaluations.csv "$run"/evaluations.npz "$run"/final_evaluation.json "$run"/*monitor.csv "$dest"/
 reward=$("$(dirname "$SB3MQF")/python" -c 'import json, sys; print(round(json.load(open(sys.argv[1]))["metrics"]["reward"]["mean"], 2))' "$dest/final_evaluation.json")
