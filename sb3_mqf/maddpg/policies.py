@@ -45,8 +45,8 @@ DEFAULT_NET_ARCH = (256, 256, 256)
 
 class ActorCriticAgentsPolicy(AgentsPolicy):
     """Deterministic actors, ``n_critics`` critics per agent and their target copies, each kind one
-    batched network; what a critic sees is the subclass's (:attr:`critic_in_dim`, :meth:`critic_input`),
-    and so is the actors' loss, which the algorithm's ``train`` computes.
+    batched network. Subclasses say what a critic sees (:attr:`critic_in_dim`, :meth:`critic_input`)
+    and give the actors their loss.
 
     :param observation_space: one agent's observation space (the agents layout's)
     :param action_space: one agent's (bounded Box) action space

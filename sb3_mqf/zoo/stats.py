@@ -156,11 +156,12 @@ def end_trend(steps: np.ndarray, table: np.ndarray, tail: float = 0.25) -> tuple
     from scipy import stats
 
     steps, table = np.asarray(steps, dtype=np.float64), np.asarray(table, dtype=np.float64)
-    last = steps > (1.0 - tail) * steps[-1]
+    span = tail * steps[-1]
+    last = steps > steps[-1] - span
     if table.shape[0] < 2 or last.sum() < 3:
         return None
     slopes = np.polyfit(steps[last], table[:, last].T, deg=1)[0]  # one line per seed
-    change = float(slopes.mean() * (steps[-1] - (1.0 - tail) * steps[-1]))
+    change = float(slopes.mean() * span)
     if np.all(slopes == slopes[0]):  # no spread: the t statistic is undefined
         return change, 0.0 if slopes[0] > 0 else 1.0
     return change, float(stats.ttest_1samp(slopes, 0.0, alternative="greater").pvalue)
