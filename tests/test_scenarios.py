@@ -546,6 +546,28 @@ def test_legs_share_walker_reward_and_truncate() -> None:
         assert info["episode_metrics"] == {"balanced": 1.0, "fell": 0.0}
 
 
+def _constant_action_returns(env, episodes: int) -> list[float]:
+    """Returns of successive episodes of one walker copy under one fixed action (it falls)."""
+    returns = []
+    env.reset(seed=0)
+    for _ in range(episodes):
+        total = 0.0
+        while env.agents:
+            total += sum(env.step({a: np.array([0.3, -0.2]) for a in env.agents})[1].values())
+        returns.append(total)
+        env.reset()
+    return returns
+
+
+def test_walker_episodes_repeat_their_start_unless_vary_start() -> None:
+    # multiwalker replays the start push of the last seeded reset: a fixed action falls the same way
+    same = _constant_action_returns(make_env("MultiWalkerLegs-2A1W-v0"), 3)
+    assert same[0] == same[1] == same[2]
+    varied = _constant_action_returns(make_env("MultiWalkerLegs-2A1W-v0", vary_start=True), 3)
+    assert len(set(varied)) == 3 and varied[0] == same[0]  # the seeded first episode is unchanged
+    assert varied == _constant_action_returns(make_env("MultiWalkerLegs-2A1W-v0", vary_start=True), 3)
+
+
 @pytest.mark.parametrize("env_id", ["MultiWalkerLegs-2A1W-v0", "MultiWalkerLegs-4A2W-v0"])
 def test_walker_fall_ends_episode(env_id: str) -> None:
     from pettingzoo.sisl.multiwalker.multiwalker_base import TERRAIN_HEIGHT

@@ -90,6 +90,12 @@ class MultiWalkerLegsEnv(ScenarioEnv):
     :param shared_reward: multiwalker's reward sharing between walkers.
     :param terminate_reward: reward to every walker when the episode fails.
     :param fall_reward: extra reward of a walker that falls.
+    :param vary_start: give every episode its own start. multiwalker rebuilds its
+        walkers at each reset with the seed of the last seeded reset, so the random
+        push a walker gets at the start is the same in every episode until the next
+        seeded reset (the terrain does change). ``False`` keeps that (the paper's
+        runs had it); ``True`` draws each unseeded reset's walker seed from the
+        env's generator, so one seed still fixes every episode.
     :param render_mode: ``None`` or ``"rgb_array"``.
     """
 
@@ -110,6 +116,7 @@ class MultiWalkerLegsEnv(ScenarioEnv):
         shared_reward: bool = False,
         terminate_reward: float = -100.0,
         fall_reward: float = -10.0,
+        vary_start: bool = False,
         render_mode: str | None = None,
     ) -> None:
         super().__init__()
@@ -124,6 +131,7 @@ class MultiWalkerLegsEnv(ScenarioEnv):
             )
         self._check_render_mode(render_mode)
         self.terrain_length = int(terrain_length)
+        self.vary_start = bool(vary_start)
         self.render_mode = render_mode
         self.walker_env = MultiWalkerEnv(
             n_walkers=self.n_walkers,
@@ -165,6 +173,8 @@ class MultiWalkerLegsEnv(ScenarioEnv):
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
         if seed is not None:
             self.walker_env._seed(seed=seed)
+        elif self.vary_start:  # reset() seeds the new walkers with seed_val
+            self.walker_env.seed_val = int(self.walker_env.np_random.integers(2**31 - 1))
         self.walker_env.reset()
         self.agents = self.possible_agents[:]
         self.steps = 0
