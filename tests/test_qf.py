@@ -64,6 +64,21 @@ def test_greedy_is_the_best_of_the_shared_set():
     assert th.allclose(actions, candidates[q.argmax(-1)])
 
 
+def test_sampled_sets_are_torch_uniforms_on_the_box():
+    """A fresh set is ``2 * rand - 1`` of torch's seeded generator, so a seed gives the runs it gave before."""
+    policy = make_policy(n_action_samples=500)
+    th.manual_seed(4)
+    actions, features = policy.sampler.sample()
+    th.manual_seed(4)
+    th.testing.assert_close(actions, 2.0 * th.rand(500, 2) - 1.0, rtol=0, atol=0)
+    assert actions.min() >= -1 and actions.max() <= 1
+    th.testing.assert_close(features, policy.basis(actions).T)
+    fixed = th.Generator().manual_seed(0)
+    th.testing.assert_close(
+        policy.sampler.eval_actions, 2.0 * th.rand(500, 2, generator=fixed) - 1.0, rtol=0, atol=0
+    )
+
+
 @pytest.mark.parametrize("n_critics", [1, 2])
 @pytest.mark.parametrize("values_per_block", [1, 7, 300])
 def test_blocked_max_equals_the_max_in_one_piece(n_critics, values_per_block):

@@ -53,7 +53,8 @@ class ActionSampler(nn.Module):
     def _uniform(
         self, n: int, generator: th.Generator | None = None, device: th.device | None = None
     ) -> th.Tensor:
-        return 2.0 * th.rand(n, self.basis.action_dim, generator=generator, device=device) - 1.0
+        # One in-place draw: the same numbers as ``2 * rand - 1`` without two more passes over them.
+        return th.empty(n, self.basis.action_dim, device=device).uniform_(-1.0, 1.0, generator=generator)
 
     def sample(self) -> tuple[th.Tensor, th.Tensor]:
         """A fresh shared set: actions ``[K, d]`` and basis values feature-major, ``[n_terms, K]``."""
