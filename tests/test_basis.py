@@ -37,6 +37,17 @@ def test_polynomial_values_by_hand():
     assert th.allclose(ActionBasis(2, 2, "polynomial")(a), expected)
 
 
+def test_polynomial_terms_are_products_of_the_action_components():
+    """Each monomial is ``prod_j a_j**k_j`` (rank 4, 3 dims); at rank 2 exactly the products ``a_i * a_j``."""
+    a = th.rand(50, 3, dtype=th.float64) * 2 - 1
+    k = multi_indices(3, 4)
+    th.testing.assert_close(ActionBasis(3, 4)(a), (a.unsqueeze(1) ** k).prod(dim=-1))
+    a = th.rand(50, 2) * 2 - 1
+    x, y = a[:, 0], a[:, 1]
+    exact = th.stack([th.ones_like(x), x, y, x * x, x * y, y * y], dim=1)
+    assert th.equal(ActionBasis(2, 2)(a), exact)
+
+
 def test_legendre_values_by_hand():
     x, y = 0.5, -0.4
     p2 = lambda t: 0.5 * (3 * t * t - 1)  # noqa: E731

@@ -43,29 +43,24 @@ def multi_indices(action_dim: int, rank: int) -> th.Tensor:
     return indices
 
 
-def _factor_positions(indices: th.Tensor, rank: int) -> th.Tensor:
-    """Where each term's factors sit in a flattened ``[d, rank + 1]`` table of 1-D values.
+def _factor_positions(indices: th.Tensor, rank: int, basis: str) -> th.Tensor:
+    """Which rows of the table of 1-D values (see :meth:`ActionBasis.columns`) each term multiplies.
 
-    A term of total degree ``<= rank`` has at most ``rank`` non-constant factors, so a
-    term is the product of ``rank`` table entries (padded with entry ``(0, 0)``, the
-    constant 1) instead of ``d``: the cost grows with ``rank``, not with ``d``.
+    A term of total degree ``<= rank`` is a product of ``rank`` table rows, padded with row 0
+    (the constant 1), so the cost grows with ``rank``, not with ``d``. The polynomial table is
+    ``[1, a_1, ..., a_d]`` and ``a_j**k`` is ``k`` factors ``a_j``: no powers are built. The
+    Legendre table is ``P_n(a_j)`` flattened from ``[d, rank + 1]``, one factor per dimension.
 
     :return: integer tensor ``[n_terms, rank]``
     """
     positions = th.zeros(len(indices), rank, dtype=th.long)
     for term, k in enumerate(indices.tolist()):
-        nonzero = [j * (rank + 1) + kj for j, kj in enumerate(k) if kj > 0]
-        positions[term, : len(nonzero)] = th.tensor(nonzero, dtype=th.long)
+        if basis == "polynomial":
+            rows = [1 + j for j, kj in enumerate(k) for _ in range(kj)]
+        else:
+            rows = [j * (rank + 1) + kj for j, kj in enumerate(k) if kj > 0]
+        positions[term, : len(rows)] = th.tensor(rows, dtype=th.long)
     return positions
-
-
-def _power_table(actions: th.Tensor, rank: int) -> th.Tensor:
-    """``a**n`` for ``n = 0..rank`` by repeated multiplication (cheaper than ``pow``); ``[d, rank + 1, K]``
-    from ``[d, K]``."""
-    table = [th.ones_like(actions), actions]
-    for _ in range(1, rank):
-        table.append(table[-1] * actions)
-    return th.stack(table, dim=1)
 
 
 def _legendre_table(actions: th.Tensor, rank: int) -> th.Tensor:
@@ -104,7 +99,7 @@ class ActionBasis(nn.Module):
         self.register_buffer("indices", indices, persistent=False)
         # [rank, n_terms]: row j holds every term's j-th factor, contiguous for index_select.
         self.register_buffer(
-            "factor_positions", _factor_positions(indices, rank).T.contiguous(), persistent=False
+            "factor_positions", _factor_positions(indices, rank, basis).T.contiguous(), persistent=False
         )
         squared_norms = (indices**2).sum(dim=1).float().clamp(min=1.0)
         scale = 1.0 / squared_norms if scale_by_norm else th.ones(len(indices))
@@ -132,19 +127,21 @@ class ActionBasis(nn.Module):
         """Basis values feature-major: ``[n_terms, K]`` for ``K`` actions given as ``[d, K]``.
 
         The layout candidate scoring multiplies (``coefficients @ columns``), and the cheap one to
-        build: every factor of a term is a whole contiguous row of the power table, where the
+        build: every factor of a term is a whole contiguous row of the table, where the
         row-major layout gathers a few scattered values per action (3x slower at 10 000 actions).
         """
         if self.basis == "fourier":
             phase = (math.pi / 2.0) * (self.indices.to(actions.dtype) @ actions)
             values = th.cat([th.cos(phase), th.sin(phase)], dim=0)
         else:
-            make_table = _power_table if self.basis == "polynomial" else _legendre_table
-            flat = make_table(actions, self.rank).flatten(0, 1)  # [d * (rank + 1), K]
+            if self.basis == "polynomial":
+                table = th.cat([actions.new_ones(1, actions.shape[1]), actions])  # [d + 1, K]
+            else:
+                table = _legendre_table(actions, self.rank).flatten(0, 1)  # [d * (rank + 1), K]
             # A term is the product of its rank factors: one row gather per factor, multiplied in place.
-            values = flat.index_select(0, self.factor_positions[0])
+            values = table.index_select(0, self.factor_positions[0])
             for j in range(1, self.rank):
-                values.mul_(flat.index_select(0, self.factor_positions[j]))
+                values.mul_(table.index_select(0, self.factor_positions[j]))
         return values if self.unit_scale else values * self.scale.to(values.dtype).unsqueeze(-1)
 
     def extra_repr(self) -> str:
