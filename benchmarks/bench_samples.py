@@ -11,7 +11,7 @@ Run::
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_samples.py --repeats 31 --steps 5 --calls 100
 
-Results go to ``docs/results/bench_samples.json`` and a Markdown table is printed.
+Results go to ``docs/results/bench_samples.json`` (``--output``) and a Markdown table is printed.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from pathlib import Path
 
 import torch as th
 
+import sb3_mqf
 from sb3_mqf import MQF
 from sb3_mqf.envs import make_vec_env
 from sb3_mqf.qf.policies import DEFAULT_VALUES_PER_BLOCK
@@ -76,6 +77,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=20, help="gradient steps per timing")
     parser.add_argument("--calls", type=int, default=200, help="acting calls per timing")
     parser.add_argument("--warmup", type=int, default=600, help="random env steps filling the buffer")
+    parser.add_argument("--output", type=Path, default=RESULTS, help="where the JSON goes")
     args = parser.parse_args()
     th.set_num_threads(1)
     configs = {
@@ -111,6 +113,7 @@ def main() -> None:
             result[f"10000 {kind}"][f"{key}_ratio_quartiles"] = [quartiles[0], quartiles[2]]
     meta = {
         "env": ENV_ID,
+        "library": str(Path(sb3_mqf.__file__).parent),  # which install of the package was timed
         "threads": th.get_num_threads(),
         "torch": th.__version__,
         "python": platform.python_version(),
@@ -118,8 +121,8 @@ def main() -> None:
         "steps": args.steps,
         "calls": args.calls,
     }
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps({"meta": meta, "results": result}, indent=2))
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    args.output.write_text(json.dumps({"meta": meta, "results": result}, indent=2))
     print("| samples | max | train step ms | x 1000 (quartiles) | act ms | x 1000 (quartiles) |")
     print("|---|---|---|---|---|---|")
     for name in names:
