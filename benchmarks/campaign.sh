@@ -9,7 +9,7 @@
 # Within a plan line the seeds are interleaved across methods (seed 0 of each, then seed 1,
 # ...), so a campaign stopped early has balanced seeds. Each cell is
 # benchmarks/reproduce_cell.sh (COMMIT=1 commits its results as it finishes). Then
-#   sb3-mqf report -f docs/reproduction --paper --statistics -o docs/reproduction/report.md
+#   sb3-mqf report -f docs/reproduction --paper --statistics --per-seed -o docs/reproduction/report.md
 #   sb3-mqf plot -f docs/reproduction -o docs/reproduction/figures [--metric success]
 set -euo pipefail
 cd "$(dirname "$0")/.."

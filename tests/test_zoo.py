@@ -285,6 +285,16 @@ def test_cli_end_to_end(tmp_path, monkeypatch, capsys):
     mean, half, _ = mean_ci(values)
     assert f"{mean:.2f} ± {half:.2f} (n=2) vs 80.46 ± 0.57" in row
     assert "| CQF | – vs 32.64 ± 4.26" in report and "Table 2" in report
+    assert main(["report", "--per-seed"]) == 0
+    per_seed = capsys.readouterr().out.split("### Per seed: 2A2L")[1].splitlines()
+    assert per_seed[2] == "| method | seed | Team Reward | Success Rate | from |"
+    assert per_seed[4].startswith(f"| MQF | 0 | {values[0]:.2f} | ") and per_seed[4].endswith(
+        "| 4 final episodes |"
+    )
+    assert (
+        per_seed[5].startswith(f"| MQF | 1 | {values[1]:.2f} | ")
+        and "last training evaluation" in per_seed[5]
+    )
 
     # --statistics: IQM tables, sample efficiency and training time, aggregates over scenarios
     monkeypatch.setattr(random_policy, "EPISODES", 20)

@@ -219,6 +219,9 @@ def _add_report(sub: Any) -> None:
         "scenarios P(MQF > IQF), P(MQF > best DDPG) and normalised IQM (measures a random policy once "
         "per scenario into <log_folder>/random_policy.json)",
     )
+    p.add_argument(
+        "--per-seed", action="store_true", help="also each run's final values, one row per method and seed"
+    )
     p.add_argument("-o", "--output", default=None, help="Markdown file (default: print)")
     _add_include_unfinished(p)
     p.set_defaults(func=report_command)

@@ -29,6 +29,7 @@ METRIC_NAMES = {
     "captures": "Total #captures",
     "captures_3": "3-Agent #captures",
     "balanced": "Balance Rate",
+    "fell": "Fall Rate",  # not in the paper's tables
 }
 
 #: table -> (title, [(env_id, short name, [metrics])]).

@@ -36,6 +36,7 @@ from sb3_mqf.zoo.algos import ALGOS
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.paper import METHODS, METRIC_NAMES, PAPER, TABLES, method_order
 from sb3_mqf.zoo.random_policy import cached_random_scores
+from sb3_mqf.zoo.run_folder import read_final_evaluation
 from sb3_mqf.zoo.runs import Run, check_one_budget, find_runs, split_unfinished
 from sb3_mqf.zoo.stats import (
     bootstrap_ci,
@@ -47,7 +48,14 @@ from sb3_mqf.zoo.stats import (
     probability_of_improvement,
 )
 
-__all__ = ["cell_values", "render_aggregates", "render_efficiency", "render_table", "report_command"]
+__all__ = [
+    "cell_values",
+    "render_aggregates",
+    "render_efficiency",
+    "render_per_seed",
+    "render_table",
+    "report_command",
+]
 
 
 def cell_values(runs: list[Run]) -> dict[tuple[str, str, str], list[float]]:
@@ -128,6 +136,44 @@ def render_table(
     if beyond:
         lines += ["", f"Beyond the paper's methods (no paper number): {', '.join(beyond)}."]
     return "\n".join(lines)
+
+
+def render_per_seed(runs: list[Run], envs: list[str]) -> str:
+    """Each run's final values, one row per method and seed, one table per scenario: the
+    paper's metrics of the scenario, then any other metric its final evaluations hold (a
+    walker's fall rate), then what the final values come from."""
+    metrics_of = {env: metrics for _, columns in TABLES.values() for env, _, metrics in columns}
+    sections = []
+    for env in envs:
+        scenario = sorted(
+            (run for run in runs if run.env == env),
+            key=lambda run: (method_order(run.label), run.config["seed"]),
+        )
+        if not scenario:
+            continue
+        finals = [read_final_evaluation(run.path) for run in scenario]
+        extra = sorted(
+            {m for final in finals if final for m in final.get("metrics", {})}
+            - set(metrics_of[env])
+            - {"length"}
+        )
+        metrics = metrics_of[env] + extra
+        header = ["method", "seed"] + [METRIC_NAMES.get(m, m) for m in metrics] + ["from"]
+        lines = [
+            f"### Per seed: {_short(env)}",
+            "",
+            "| " + " | ".join(header) + " |",
+            "|" + "---|" * len(header),
+        ]
+        for run, final in zip(scenario, finals, strict=True):
+            cells = [run.label, str(run.config["seed"])]
+            for metric in metrics:
+                value = run.final(metric)
+                cells.append("–" if value is None else f"{value:.2f}")
+            cells.append(f"{final['n_episodes']} final episodes" if final else "last training evaluation")
+            lines.append("| " + " | ".join(cells) + " |")
+        sections.append("\n".join(lines))
+    return "\n\n".join(sections)
 
 
 def _short(env: str) -> str:
@@ -335,6 +381,9 @@ def report_command(args: Any) -> int:
     sections = [render_table(t, values, args.paper, envs, marked) for t in tables]
     if args.statistics:
         sections += render_statistics(runs, values, tables, envs, args.log_folder, marked)
+    if args.per_seed:
+        shown = [env for t in tables for env, _, _ in TABLES[t][1] if envs is None or env in envs]
+        sections.append(render_per_seed(runs, shown))
     text = intro + "\n\n" + "\n\n".join(sections) + "\n"
     if args.output:
         Path(args.output).write_text(text)
