@@ -19,7 +19,8 @@ probabilities of improvement P(MQF > IQF) and P(MQF > the best DDPG-family
 method of each scenario), and each method's IQM of normalised team rewards
 (``(score - random) / (paper's best - random)``, a uniform random policy measured
 once per scenario and kept in ``<log_folder>/random_policy.json``), both with
-stratified bootstrap intervals.
+stratified bootstrap intervals. ``--per-seed`` adds each run's final values, one row per
+method and seed.
 """
 
 from __future__ import annotations
