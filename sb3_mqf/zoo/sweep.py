@@ -342,6 +342,7 @@ def _report(args: Any, code: int) -> int:
         output=None,
         include_unfinished=False,
         statistics=False,
+        per_seed=False,
     )
     try:
         report_command(report)
