@@ -37,7 +37,6 @@ from sb3_mqf.zoo.algos import ALGOS
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.paper import METHODS, METRIC_NAMES, PAPER, TABLES, method_order
 from sb3_mqf.zoo.random_policy import cached_random_scores
-from sb3_mqf.zoo.run_folder import read_final_evaluation
 from sb3_mqf.zoo.runs import Run, check_one_budget, find_runs, split_unfinished
 from sb3_mqf.zoo.stats import (
     bootstrap_ci,
@@ -152,7 +151,7 @@ def render_per_seed(runs: list[Run], envs: list[str]) -> str:
         )
         if not scenario:
             continue
-        finals = [read_final_evaluation(run.path) for run in scenario]
+        finals = [run.final_evaluation for run in scenario]
         extra = sorted(
             {m for final in finals if final for m in final.get("metrics", {})}
             - set(metrics_of[env])

@@ -167,10 +167,15 @@ class Run:
         """
         return read_curve(self.path, metric)
 
+    @cached_property
+    def final_evaluation(self) -> dict[str, Any] | None:
+        """``final_evaluation.json``, read once per run (``None`` when ``evaluate`` wrote none)."""
+        return read_final_evaluation(self.path)
+
     def final(self, metric: str) -> float | None:
         """The run's final value of ``metric``: ``final_evaluation.json`` if ``evaluate`` wrote one,
         else the last training-time evaluation; ``None`` when the run has neither or lacks the metric."""
-        final = read_final_evaluation(self.path)
+        final = self.final_evaluation
         if final is not None:
             value = final.get("metrics", {}).get(metric, {}).get("mean")
             return None if value is None or math.isnan(value) else float(value)
