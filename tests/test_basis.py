@@ -48,6 +48,19 @@ def test_polynomial_terms_are_products_of_the_action_components():
     assert th.equal(ActionBasis(2, 2)(a), exact)
 
 
+@pytest.mark.parametrize("basis", ["polynomial", "legendre"])
+def test_basis_is_differentiable_in_the_actions(basis):
+    """Gradients flow back to the actions (the products are in place, without ``out=``)."""
+    a = (th.rand(5, 2, dtype=th.float64) * 2 - 1).requires_grad_()
+    (grad,) = th.autograd.grad(ActionBasis(2, 2, basis)(a).sum(), a)
+    x, y = a[:, 0].detach(), a[:, 1].detach()
+    if basis == "polynomial":  # d/dx (1 + x + y + x^2 + xy + y^2) = 1 + 2x + y
+        expected = th.stack([1 + 2 * x + y, 1 + x + 2 * y], dim=1)
+    else:  # P_2(t) = (3t^2 - 1) / 2 has derivative 3t
+        expected = th.stack([1 + 3 * x + y, 1 + x + 3 * y], dim=1)
+    th.testing.assert_close(grad, expected)
+
+
 def test_legendre_values_by_hand():
     x, y = 0.5, -0.4
     p2 = lambda t: 0.5 * (3 * t * t - 1)  # noqa: E731

@@ -138,10 +138,13 @@ class ActionBasis(nn.Module):
                 table = th.cat([actions.new_ones(1, actions.shape[1]), actions])  # [d + 1, K]
             else:
                 table = _legendre_table(actions, self.rank).flatten(0, 1)  # [d * (rank + 1), K]
-            # A term is the product of its rank factors: one row gather per factor, multiplied in place.
+            # A term is the product of its rank factors: one row gather per factor, multiplied in
+            # place. A term of degree <= j has no (j + 1)-th factor but the constant row 1, so the
+            # j-th product skips those C(j + d, d) terms (at rank 2 the constant and linear ones).
             values = table.index_select(0, self.factor_positions[0])
             for j in range(1, self.rank):
-                values.mul_(table.index_select(0, self.factor_positions[j]))
+                first = math.comb(j + self.action_dim, self.action_dim)
+                values[first:].mul_(table.index_select(0, self.factor_positions[j, first:]))
         return values if self.unit_scale else values * self.scale.to(values.dtype).unsqueeze(-1)
 
     def extra_repr(self) -> str:
