@@ -132,6 +132,7 @@ def _rerun_repeats_nothing(log_folder: Path, extra: list[str], capsys) -> None:
     assert main([*SWEEP, "-f", str(log_folder), *extra]) == 0
     out = capsys.readouterr().out
     assert "all 4 runs complete, nothing to do" in out and out.count("complete: ") == 4
+    assert "Final greedy evaluation" in out and "(n=2)" in out  # the report over the sweep's runs
     assert _mtimes(log_folder) == before
 
 

@@ -53,6 +53,7 @@ __all__ = [
     "render_aggregates",
     "render_efficiency",
     "render_per_seed",
+    "render_report",
     "render_table",
     "report_command",
 ]
@@ -351,19 +352,27 @@ def render_statistics(
     return sections
 
 
-def report_command(args: Any) -> int:
-    """Run ``sb3-mqf report`` from parsed arguments."""
-    runs = find_runs(args.log_folder)
+def render_report(
+    log_folder: str,
+    *,
+    paper: bool = False,
+    table: str = "all",
+    envs: list[str] | None = None,
+    statistics: bool = False,
+    per_seed: bool = False,
+    include_unfinished: bool = False,
+) -> str:
+    """The report's Markdown for the runs under ``log_folder`` (``sb3-mqf report``'s options as keywords)."""
+    runs = find_runs(log_folder)
     if not runs:
-        raise ZooError(f"no runs under {args.log_folder}")
-    runs = split_unfinished(runs, args.include_unfinished, "report")
+        raise ZooError(f"no runs under {log_folder}")
+    runs = split_unfinished(runs, include_unfinished, "report")
     if not runs:
-        raise ZooError(f"no finished runs under {args.log_folder} (--include-unfinished counts the others)")
+        raise ZooError(f"no finished runs under {log_folder} (--include-unfinished counts the others)")
     check_one_budget(runs)
     marked = {run.label for run in runs if not run.complete}
     values = cell_values(runs)
-    tables = ["1", "2"] if args.table == "all" else [args.table]
-    envs = args.env
+    tables = ["1", "2"] if table == "all" else [table]
     if envs is not None:
         known = [env for _, columns in TABLES.values() for env, _, _ in columns]
         unknown = [env for env in envs if env not in known]
@@ -371,20 +380,33 @@ def report_command(args: Any) -> int:
             raise ZooError(f"--env {' '.join(unknown)}: not in the paper's tables; valid: {', '.join(known)}")
         tables = [t for t in tables if any(env in envs for env, _, _ in TABLES[t][1])]
         if not tables:
-            raise ZooError(f"--env {' '.join(envs)}: no column in table {args.table}")
+            raise ZooError(f"--env {' '.join(envs)}: no column in table {table}")
     intro = (
         "Final greedy evaluation: mean ± 95% CI (Student's t over seeds; rates clipped to [0, 1] as [low, high]), n = seeds"
-        + ("; after 'vs': the paper (mean ± 95% CI over its runs)." if args.paper else ".")
+        + ("; after 'vs': the paper (mean ± 95% CI over its runs)." if paper else ".")
     )
     if marked:
         intro += " \\* counts unfinished runs (--include-unfinished)."
-    sections = [render_table(t, values, args.paper, envs, marked) for t in tables]
-    if args.statistics:
-        sections += render_statistics(runs, values, tables, envs, args.log_folder, marked)
-    if args.per_seed:
+    sections = [render_table(t, values, paper, envs, marked) for t in tables]
+    if statistics:
+        sections += render_statistics(runs, values, tables, envs, log_folder, marked)
+    if per_seed:
         shown = [env for t in tables for env, _, _ in TABLES[t][1] if envs is None or env in envs]
         sections.append(render_per_seed(runs, shown))
-    text = intro + "\n\n" + "\n\n".join(sections) + "\n"
+    return intro + "\n\n" + "\n\n".join(sections) + "\n"
+
+
+def report_command(args: Any) -> int:
+    """Run ``sb3-mqf report`` from parsed arguments."""
+    text = render_report(
+        args.log_folder,
+        paper=args.paper,
+        table=args.table,
+        envs=args.env,
+        statistics=args.statistics,
+        per_seed=args.per_seed,
+        include_unfinished=args.include_unfinished,
+    )
     if args.output:
         Path(args.output).write_text(text)
         print(f"wrote {args.output}")

@@ -330,22 +330,10 @@ def _line(cell: Cell, job: TrainJob, result: dict[str, Any]) -> str:
 
 def _report(args: Any, code: int) -> int:
     """``sb3-mqf report`` over the sweep's log folder (its problems are one line, not a failure)."""
-    from argparse import Namespace
+    from sb3_mqf.zoo.report import render_report
 
-    from sb3_mqf.zoo.report import report_command
-
-    report = Namespace(
-        log_folder=args.log_folder,
-        paper=False,
-        table="all",
-        env=None,
-        output=None,
-        include_unfinished=False,
-        statistics=False,
-        per_seed=False,
-    )
     try:
-        report_command(report)
+        print(render_report(args.log_folder), end="")
     except ZooError as exc:
         print(f"sb3-mqf sweep: report: {exc}", file=sys.stderr)
     return code
