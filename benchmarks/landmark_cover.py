@@ -1,0 +1,107 @@
+"""How the final models of landmark-capture runs end their episodes: covered or shared landmarks.
+
+A landmark agent's reward is ``exp(-d**2 / 0.1)`` for a nearest-landmark
+distance ``d <= 0.15``. Two agents touching on opposite sides of one landmark
+(5A5L agents have size 0.15) each sit 0.15 from it and earn 0.80 a step, so
+"two agents share a landmark" pays 1.6 where "one of them covers the empty
+landmark" pays 2.0, and a team can settle there with success 0. This script
+plays each run's final model greedily, as the final evaluation does (same
+seed and copies), and counts at each episode's last step:
+
+- ``success``: every landmark has a distinct agent within the success radius
+  (0.10), the env's ``success``;
+- ``covered 0.10`` / ``covered 0.15``: the mean number of landmarks with a
+  distinct agent within 0.10 / within the reward's 0.15 (maximum matchings);
+- ``shared``: the fraction of episodes that end with two or more agents
+  within 0.15 of one landmark.
+
+It needs the run folders with their models (``logs/reproduction/...``, which
+``benchmarks/reproduce_cell.sh`` writes) and the per-agent layout (MQF, IQF).
+
+Usage::
+
+    OMP_NUM_THREADS=1 python benchmarks/landmark_cover.py \
+        logs/reproduction/5a5l/seed*/iqf/*_1 logs/reproduction/5a5l/seed*/mqf/*_1
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from sb3_mqf.envs.landmark_capture import max_matching_size
+from sb3_mqf.zoo.build import make_env
+from sb3_mqf.zoo.errors import ZooError
+from sb3_mqf.zoo.evaluate import load_model
+from sb3_mqf.zoo.run_folder import load_config
+
+#: The reward's capture threshold and the success radius (LandmarkCaptureScenario's defaults).
+CAPTURE, SUCCESS = 0.15, 0.10
+#: What :func:`cover` measures, in its table's column order.
+NAMES = ("success", "covered 0.10", "covered 0.15", "shared")
+
+
+def last_step_distances(terminal_obs: np.ndarray) -> np.ndarray:
+    """Agent-to-landmark distances ``(n_agents, n_landmarks)`` from the agents' last observations."""
+    relative = terminal_obs[:, 2:].reshape(len(terminal_obs), -1, 2)
+    return np.linalg.norm(relative, axis=-1)
+
+
+def cover(run: Path, episodes: int, seed: int, copies: int) -> dict[str, float]:
+    """Success, covered landmarks and shared-landmark endings of ``run``'s final model."""
+    config = load_config(run)
+    if config["algo"] not in ("mqf", "iqf", "mqf_qmix"):
+        raise ZooError(f"{run}: algo {config['algo']!r} has no per-agent layout; give MQF or IQF runs")
+    env = make_env(config["algo"], config["env"], config["hyperparams"], copies, seed)
+    n_agents = env.num_envs // copies
+    model = load_model(run, config, env)
+    ends: list[tuple[float, int, int, bool]] = []
+    per_copy = np.array([(episodes + c) // copies for c in range(copies)])
+    done_per_copy = np.zeros(copies, dtype=int)
+    obs = env.reset()
+    while (done_per_copy < per_copy).any():
+        actions, _ = model.predict(obs, deterministic=True)
+        obs, _, dones, infos = env.step(actions)
+        for c in np.flatnonzero(dones[::n_agents]):
+            if done_per_copy[c] >= per_copy[c]:
+                continue
+            done_per_copy[c] += 1
+            block = infos[c * n_agents : (c + 1) * n_agents]
+            dist = last_step_distances(np.stack([i["terminal_observation"] for i in block]))
+            near = dist <= CAPTURE
+            ends.append(
+                (
+                    block[0]["episode"]["success"],
+                    max_matching_size((dist <= SUCCESS).T),
+                    max_matching_size(near.T),
+                    bool((near.sum(axis=0) >= 2).any()),
+                )
+            )
+    env.close()
+    means = np.array(ends, dtype=float).mean(axis=0)
+    return dict(zip(NAMES, means, strict=True))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("runs", nargs="+", type=Path, help="run folders with a final model")
+    parser.add_argument("--episodes", type=int, default=1000)
+    parser.add_argument("--seed", type=int, default=1000, help="the final evaluation's seed")
+    parser.add_argument("--copies", type=int, default=10, help="the final evaluation's env copies")
+    args = parser.parse_args()
+    print("| run | " + " | ".join(NAMES) + " |")
+    print("|---" * (len(NAMES) + 1) + "|")
+    for run in args.runs:
+        try:
+            row = cover(run, args.episodes, args.seed, args.copies)
+        except ZooError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            sys.exit(2)
+        print(f"| {run} | " + " | ".join(f"{row[n]:.2f}" for n in NAMES) + " |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
