@@ -16,7 +16,7 @@ seed and copies), and counts at each episode's last step:
   within 0.15 of one landmark.
 
 It needs the run folders with their models (``logs/reproduction/...``, which
-``benchmarks/reproduce_cell.sh`` writes) and the per-agent layout (MQF, IQF).
+``benchmarks/reproduce_cell.sh`` writes) and a per-agent layout (MQF, IQF, not CQF).
 
 Usage::
 
@@ -29,11 +29,13 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from sb3_mqf.envs.landmark_capture import max_matching_size
-from sb3_mqf.zoo.build import make_env
+from sb3_mqf.zoo.build import env_layout, make_env
+from sb3_mqf.zoo.callbacks import collect_episodes
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.evaluate import load_model
 from sb3_mqf.zoo.run_folder import load_config
@@ -53,36 +55,31 @@ def last_step_distances(terminal_obs: np.ndarray) -> np.ndarray:
 def cover(run: Path, episodes: int, seed: int, copies: int) -> dict[str, float]:
     """Success, covered landmarks and shared-landmark endings of ``run``'s final model."""
     config = load_config(run)
-    if config["algo"] not in ("mqf", "iqf", "mqf_qmix"):
-        raise ZooError(f"{run}: algo {config['algo']!r} has no per-agent layout; give MQF or IQF runs")
+    layout = env_layout(config["algo"])
+    if layout != "agents":
+        raise ZooError(
+            f"{run}: algo {config['algo']!r} has the {layout!r} layout; give runs of a per-agent one"
+        )
     env = make_env(config["algo"], config["env"], config["hyperparams"], copies, seed)
-    n_agents = env.num_envs // copies
-    model = load_model(run, config, env)
-    ends: list[tuple[float, int, int, bool]] = []
-    per_copy = np.array([(episodes + c) // copies for c in range(copies)])
-    done_per_copy = np.zeros(copies, dtype=int)
-    obs = env.reset()
-    while (done_per_copy < per_copy).any():
-        actions, _ = model.predict(obs, deterministic=True)
-        obs, _, dones, infos = env.step(actions)
-        for c in np.flatnonzero(dones[::n_agents]):
-            if done_per_copy[c] >= per_copy[c]:
-                continue
-            done_per_copy[c] += 1
-            block = infos[c * n_agents : (c + 1) * n_agents]
-            dist = last_step_distances(np.stack([i["terminal_observation"] for i in block]))
-            near = dist <= CAPTURE
-            ends.append(
-                (
-                    block[0]["episode"]["success"],
-                    max_matching_size((dist <= SUCCESS).T),
-                    max_matching_size(near.T),
-                    bool((near.sum(axis=0) >= 2).any()),
-                )
+    ends: list[tuple[int, int, bool]] = []
+
+    def record(infos: list[dict[str, Any]]) -> None:
+        dist = last_step_distances(np.stack([info["terminal_observation"] for info in infos]))
+        near = dist <= CAPTURE
+        ends.append(
+            (
+                max_matching_size((dist <= SUCCESS).T),
+                max_matching_size(near.T),
+                bool((near.sum(axis=0) >= 2).any()),
             )
-    env.close()
+        )
+
+    try:
+        played = collect_episodes(load_model(run, config, env), env, episodes, on_episode=record)
+    finally:
+        env.close()
     means = np.array(ends, dtype=float).mean(axis=0)
-    return dict(zip(NAMES, means, strict=True))
+    return dict(zip(NAMES, (played["success"].mean(), *means), strict=True))
 
 
 def main() -> None:

@@ -15,6 +15,7 @@ run can drop the rows logged after its checkpoint.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -42,7 +43,11 @@ _EPISODE_KEYS = ("r", "l", "t")
 
 
 def collect_episodes(
-    model: BaseAlgorithm, env: VecEnv, n_episodes: int, deterministic: bool = True
+    model: BaseAlgorithm,
+    env: VecEnv,
+    n_episodes: int,
+    deterministic: bool = True,
+    on_episode: Callable[[list[dict[str, Any]]], None] | None = None,
 ) -> dict[str, np.ndarray]:
     """Play ``n_episodes`` episodes and return each one's team return, length and metrics.
 
@@ -55,6 +60,9 @@ def collect_episodes(
     :param env: a VecEnv of the layout the model was trained on
     :param n_episodes: episodes to play
     :param deterministic: greedy actions (the paper's test episodes)
+    :param on_episode: called with the copy's infos (one per VecEnv index, with
+        ``terminal_observation``) at the last step of each episode counted, to
+        look at how episodes end beyond their metrics
     :return: ``{"reward": [n], "length": [n], <metric>: [n], ...}``
     """
     per_copy = indices_per_copy(env)
@@ -71,6 +79,8 @@ def collect_episodes(
             if episode is not None and counts[copy] < targets[copy]:
                 counts[copy] += 1
                 records.append({k: float(v) for k, v in episode.items() if k != "t"})
+                if on_episode is not None:
+                    on_episode(infos[copy * per_copy : (copy + 1) * per_copy])
     metric_names = sorted({k for r in records for k in r} - set(_EPISODE_KEYS))
     out = {
         "reward": np.array([r["r"] for r in records]),
