@@ -53,6 +53,7 @@ from sb3_mqf.zoo.callbacks import GreedyEvalCallback, collect_episodes
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.hyperparams import parse_overrides, validate_keys
 from sb3_mqf.zoo.job import INTERRUPTED
+from sb3_mqf.zoo.random_policy import UniformRandomPolicy
 from sb3_mqf.zoo.run_folder import atomic_write, env_folder_name
 from sb3_mqf.zoo.search_spaces import fixed_keys, sample
 
@@ -512,16 +513,6 @@ def write_plots(study: Any, folder: Path) -> list[Path]:
     return written
 
 
-class _RandomPolicy:
-    """Uniform random actions, to play one episode before the search."""
-
-    def __init__(self, env: Any):
-        self.env = env
-
-    def predict(self, obs: Any, deterministic: bool = True) -> tuple[np.ndarray, None]:
-        return np.stack([self.env.action_space.sample() for _ in range(self.env.num_envs)]), None
-
-
 def _check_env(algo: str, env_id: str, entry: dict[str, Any], seed: int, metric: str) -> None:
     """Build the envs and play one random episode: a bad env or an unmeasured ``--metric`` is one error.
 
@@ -529,8 +520,8 @@ def _check_env(algo: str, env_id: str, entry: dict[str, Any], seed: int, metric:
     """
     venv, eval_env = make_envs(algo, env_id, entry, seed)
     try:
-        eval_env.action_space.seed(seed)
-        episodes = collect_episodes(_RandomPolicy(eval_env), eval_env, 1)  # type: ignore[arg-type]
+        policy = UniformRandomPolicy(eval_env.action_space, seed)
+        episodes = collect_episodes(policy, eval_env, 1)  # type: ignore[arg-type]
     finally:
         venv.close()
         eval_env.close()
