@@ -9,14 +9,16 @@
 # is resumed from its checkpoint by calling this again; a finished one is not trained again.
 # The final model is then evaluated greedily on a separate seed (1000) over 1 000 episodes in
 # 10 env copies; on the walker legs over 100 episodes in 100 copies, one episode each, since
-# every episode of a multiwalker copy starts alike (docs/scenarios.md). The run's small files
+# every episode of a multiwalker copy starts alike (docs/scenarios.md), and also as the authors
+# measured (`--protocol authors`: one start, 10 episodes, fresh candidates; final_evaluation_authors.json).
+# The run's small files
 # (config, evaluations, final evaluation, monitor) are copied to
 # $OUT/<scenario>/<algo>/seed<SEED>/ (OUT default docs/reproduction);
 # with COMMIT=1 they are committed at once. LOGS (default logs/reproduction) holds the run
 # folders; SB3MQF (default .venv/bin/sb3-mqf) is the command. OMP_NUM_THREADS=1 unless set.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-[ $# -eq 4 ] || { sed -n 2,16p "$0"; exit 2; }
+[ $# -eq 4 ] || { sed -n 2,18p "$0"; exit 2; }
 ENV=$1 ALGO=$2 SEED=$3 BUDGET=$4
 SB3MQF=${SB3MQF:-.venv/bin/sb3-mqf}
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
@@ -43,6 +45,12 @@ fi
 [ -f "$run/final_evaluation.json" ] || "$SB3MQF" evaluate "$run" -n "$final" --n-envs "$copies" --seed 1000 > /dev/null
 mkdir -p "$dest"
 cp "$run"/config.yml "$run"/evaluations.csv "$run"/evaluations.npz "$run"/final_evaluation.json "$run"/*monitor.csv "$dest"/
+case $ENV in
+  MultiWalkerLegs-*)  # also as the authors measured: one start, 10 episodes, fresh candidates each step
+    [ -f "$run/final_evaluation_authors.json" ] ||
+      "$SB3MQF" evaluate "$run" --protocol authors -n 10 --seed 1000 > /dev/null
+    cp "$run"/final_evaluation_authors.json "$dest"/ ;;
+esac
 reward=$("$(dirname "$SB3MQF")/python" -c 'import json, sys; print(round(json.load(open(sys.argv[1]))["metrics"]["reward"]["mean"], 2))' "$dest/final_evaluation.json")
 echo "$ALGO on $ENV, seed $SEED, $BUDGET steps: final team reward $reward -> $dest"
 if [ "${COMMIT:-0}" = 1 ]; then

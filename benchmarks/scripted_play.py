@@ -5,7 +5,7 @@ own observation (the prey's relative position, observation columns 12-13), in
 the environment's ``[-1, 1]^2`` action box. The script plays ``--episodes``
 episodes of each scenario (50 steps each, seeded once at the first reset) and
 prints, per scenario, the mean team return (per step the sum of the agents'
-rewards times the env's ``team_reward_weight``, summed over the episode), the
+rewards times the env's ``team_return_weight``, summed over the episode), the
 mean number of captures and of 3-predator captures per episode, each with a
 95% normal interval (``mean +- 1.96 * std / sqrt(n)``).
 
@@ -47,7 +47,7 @@ def push_at_prey(observations: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
 def play(env_id: str, episodes: int, seed: int) -> dict[str, np.ndarray]:
     """Per-episode team return, captures and 3-predator captures of ``env_id``."""
     env = make_env(env_id)
-    weight = float(env.team_reward_weight)
+    weight = float(env.team_return_weight)
     returns = np.zeros(episodes)
     captures = np.zeros(episodes)
     captures_3 = np.zeros(episodes)

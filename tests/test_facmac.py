@@ -138,7 +138,6 @@ def test_targets_and_critic_values_on_a_hand_built_batch(share):
     model = small_model(
         gamma=0.9, share_parameters=share, policy_kwargs=dict(net_arch=[16], state_norm_scale=0.5)
     )
-    model.team_reward_weight = 0.5
     policy = model.policy
     data = hand_batch()
     policy.update_state_norm(th.randn(64, policy.state_dim) * 2 + 1)  # non-trivial statistics
@@ -171,7 +170,7 @@ def test_targets_and_critic_values_on_a_hand_built_batch(share):
             [th.tanh(member(policy.actor_target, i, next_obs[:, i])) for i in range(2)], dim=1
         )
         next_total = q_total(next_obs, next_actions, policy.critic_target, policy.mixer_target)
-        team = 0.5 * data.rewards.sum(dim=1, keepdim=True)
+        team = data.rewards.sum(dim=1, keepdim=True)
         expected = team + 0.9 * (1 - data.dones) * next_total
         assert th.allclose(model.critic_targets(data), expected, atol=1e-6)
         assert th.allclose(model.critic_targets(data)[0], team[0])  # terminal: no bootstrap

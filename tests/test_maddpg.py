@@ -122,26 +122,27 @@ def test_individual_targets_use_own_rewards_and_own_dones():
     assert not th.isclose(model.critic_targets(data)[0, 1], th.tensor(-2.0))
 
 
-def test_team_targets_use_weighted_team_reward_and_copy_done():
+def test_team_targets_use_the_sum_of_rewards_and_copy_done():
     model = small_model(reward="team", gamma=0.9)
-    model.team_reward_weight = 0.5
     data = hand_batch()
     with th.no_grad():
         next_q = model.policy.q_values(
             data.next_observations, model.policy.actions(data.next_observations, target=True), target=True
         )
-    team = 0.5 * data.rewards.sum(1, keepdim=True)
+    team = data.rewards.sum(1, keepdim=True)
     expected = team + 0.9 * (1 - data.dones) * next_q
     assert th.allclose(model.critic_targets(data), expected)
     assert th.allclose(model.critic_targets(data)[0], team[0].expand(2))  # copy terminal: no bootstrap
 
 
-def test_team_reward_weight_comes_from_env():
+def test_team_reward_is_the_sum_whatever_the_reported_return_weight():
     class Weighted(TeamQuadraticGame):
-        team_reward_weight = 0.25
+        team_return_weight = 0.25  # scales the reported team return only
 
     model = MADDPG("MlpPolicy", make_vec_env(Weighted, n_envs=1, seed=0), reward="team", learning_starts=8)
-    assert model.team_reward_weight == 0.25
+    data = hand_batch()
+    rewards, _ = model.rewards_and_dones(data)
+    assert th.allclose(rewards, data.rewards.sum(1, keepdim=True).expand_as(rewards))
 
 
 @pytest.mark.parametrize("reward", ["team", "individual"])
@@ -196,7 +197,7 @@ class _FakeAgentsLayout(VecEnvWrapper):
 
     layout = "agents"
     n_agents = 2
-    team_reward_weight = 1.0
+    team_return_weight = 1.0
 
     def reset(self):
         return self.venv.reset()

@@ -51,7 +51,6 @@ def member(net, m, x):
 @pytest.mark.parametrize("reward", ["individual", "team"])
 def test_target_is_min_of_twin_critics_at_smoothed_target_actions(reward):
     model = small_model(reward=reward, gamma=0.9, target_policy_noise=1.0, target_noise_clip=0.3)
-    model.team_reward_weight = 0.5
     policy, data = model.policy, hand_batch()
     n = 2
     with th.no_grad():
@@ -77,7 +76,7 @@ def test_target_is_min_of_twin_critics_at_smoothed_target_actions(reward):
     if reward == "individual":
         rewards, dones = data.rewards, data.agent_dones
     else:
-        rewards, dones = 0.5 * data.rewards.sum(1, keepdim=True).expand(3, n), data.dones.expand(3, n)
+        rewards, dones = data.rewards.sum(1, keepdim=True).expand(3, n), data.dones.expand(3, n)
     expected = rewards + 0.9 * (1 - dones) * th.minimum(q[0], q[1])
     assert th.allclose(targets, expected, atol=1e-6)
     assert th.allclose(targets[:, 0], rewards[:, 0] + 0.9 * (1 - dones[:, 0]) * q[1, :, 0], atol=1e-6)

@@ -21,7 +21,7 @@ from sb3_mqf.envs.multiwalker_legs import LEG_OBS_INDICES, MultiWalkerLegsEnv
 from sb3_mqf.envs.predator_prey import PredatorPreyEnv
 
 EXPECTED = {
-    # id: (n agents, observation size, team_reward_weight)
+    # id: (n agents, observation size, team_return_weight)
     "LandmarkCapture-2A2L-v0": (2, 6, 1.0),
     "LandmarkCapture-5A5L-v0": (5, 12, 1.0),
     "PredatorPrey-SPP-v0": (3, 16, 1.0),
@@ -64,7 +64,7 @@ def test_spaces_and_weights(env_id: str) -> None:
     obs, infos = env.reset(seed=0)
     assert len(env.possible_agents) == n_agents
     assert env.agents == env.possible_agents
-    assert env.team_reward_weight == weight
+    assert env.team_return_weight == weight
     for agent in env.agents:
         space = env.action_space(agent)
         assert space.shape == (2,) and space.dtype == np.float32

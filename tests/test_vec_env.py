@@ -40,7 +40,7 @@ class CounterEnv(ParallelEnv):
         max_cycles: int = 4,
         terminate_at: int | None = None,
         terminate_first_only: bool = False,
-        team_reward_weight: float | None = None,
+        team_return_weight: float | None = None,
         drop_agent_at: int | None = None,
     ):
         self.possible_agents = [f"agent_{i}" for i in range(n_agents)]
@@ -49,8 +49,8 @@ class CounterEnv(ParallelEnv):
         self.terminate_at = terminate_at
         self.terminate_first_only = terminate_first_only
         self.drop_agent_at = drop_agent_at
-        if team_reward_weight is not None:
-            self.team_reward_weight = team_reward_weight
+        if team_return_weight is not None:
+            self.team_return_weight = team_return_weight
         self.render_mode = None
         self._rng = np.random.default_rng(0)
         self._obs_space = spaces.Box(-np.inf, np.inf, (3,), np.float32)
@@ -131,7 +131,7 @@ def test_agents_layout_attributes_and_index_order():
     assert isinstance(venv, MultiAgentVecEnv) and venv.layout == "agents"
     assert (venv.n_agents, venv.n_copies, venv.num_envs) == (3, 2, 6)
     assert venv.agent_names == ["agent_0", "agent_1", "agent_2"]
-    assert venv.team_reward_weight == 1.0
+    assert venv.team_return_weight == 1.0
     obs = venv.reset()
     # index = copy * n_agents + agent: first obs entry is the agent number ...
     np.testing.assert_array_equal(obs[:, 0], [0, 1, 2, 0, 1, 2])
@@ -186,9 +186,9 @@ def test_termination_is_not_flagged_as_truncation():
 
 
 def test_episode_statistics_on_first_agent_of_each_copy():
-    env_fn = functools.partial(CounterEnv, n_agents=2, max_cycles=3, team_reward_weight=0.5)
+    env_fn = functools.partial(CounterEnv, n_agents=2, max_cycles=3, team_return_weight=0.5)
     venv = make_vec_env(env_fn, n_envs=2, seed=0)
-    assert venv.team_reward_weight == 0.5
+    assert venv.team_return_weight == 0.5
     venv.reset()
     actions = index_actions(venv, scale=0.25)  # rewards (agent + 1) * 0.25 * index
     per_step_team = 0.5 * np.array([1 * 0.0 + 2 * 0.25, 1 * 0.5 + 2 * 0.75])
@@ -303,15 +303,16 @@ def test_central_layout_matches_agents_layout():
 
 
 def test_central_layout_team_reward_termination_and_metrics():
-    env_fn = functools.partial(CounterEnv, n_agents=2, max_cycles=5, terminate_at=2, team_reward_weight=2.0)
+    env_fn = functools.partial(CounterEnv, n_agents=2, max_cycles=5, terminate_at=2, team_return_weight=2.0)
     venv = make_vec_env(env_fn, n_envs=1, layout="central", seed=0)
-    assert venv.team_reward_weight == 2.0
+    assert venv.team_return_weight == 2.0
     obs = venv.reset()
     np.testing.assert_array_equal(obs[0, [0, 3]], [0, 1])  # agents concatenated in order
-    joint = np.array([[0.5, 0.0, -0.25, 0.0]], np.float32)  # agent_0 acts 0.5, agent_1 acts -0.25
+    joint = np.array([[0.5, 0.0, 0.25, 0.0]], np.float32)  # agent_0 acts 0.5, agent_1 acts 0.25
     _, rew, done, _ = venv.step(joint)
-    assert rew[0] == pytest.approx(2.0 * (1 * 0.5 + 2 * -0.25)) and not done[0]
+    assert rew[0] == pytest.approx(1 * 0.5 + 2 * 0.25) and not done[0]  # learners get the plain sum
     _, _, done, infos = venv.step(joint)
+    assert infos[0]["episode"]["r"] == pytest.approx(2.0 * 2 * (1 * 0.5 + 2 * 0.25))  # reported: weighted
     assert done[0] and infos[0]["TimeLimit.truncated"] is False
     assert infos[0]["episode"]["success"] == 1.0 and infos[0]["is_success"] is True
     assert infos[0]["episode"]["l"] == 2 and infos[0]["episode_metrics"] == {"success": 1.0, "steps": 2.0}

@@ -34,7 +34,7 @@ class JointReplayBufferSamples(NamedTuple):
     :param actions: ``[B, n_agents, action_dim]``
     :param next_observations: ``[B, n_agents, *obs_shape]``
     :param rewards: per-agent rewards, ``[B, n_agents]`` (the team reward is the
-        algorithm's ``team_reward_weight * rewards.sum(1)``)
+        algorithm's ``rewards.sum(1)``)
     :param dones: the copy's terminal flag, ``[B, 1]``: 1 when any agent's
         episode ended by termination (time-limit truncations removed, as SB3 does)
     :param agent_dones: each agent's own terminal flag ``done * (1 - timeout)``,
@@ -123,18 +123,39 @@ class JointReplayBuffer(ReplayBuffer):
         """
         return super().sample(batch_size, env=env)
 
+    def sample_per_agent(self, batch_size: int, env: VecNormalize | None = None) -> JointReplayBufferSamples:
+        """Sample ``batch_size`` rows in which each agent's transition is drawn on its own.
+
+        Agent ``i`` of row ``b`` comes from its own uniformly drawn time step and copy, as
+        if each agent had its own buffer (the authors' code). A row is then no joint
+        transition: ``dones`` is any agent's flag, ``agent_dones`` each agent's own.
+
+        :param batch_size: number of rows (each agent gets ``batch_size`` transitions)
+        :param env: the ``VecNormalize`` wrapper, as in :meth:`sample`
+        """
+        shape = (batch_size, self.n_agents)
+        if self.optimize_memory_usage and self.full:  # SB3's rule: skip the row being overwritten
+            batch_inds = (np.random.randint(1, self.buffer_size, size=shape) + self.pos) % self.buffer_size
+        else:
+            batch_inds = np.random.randint(0, self.buffer_size if self.full else self.pos, size=shape)
+        return self._get_samples(batch_inds, env=env)
+
     def _get_samples(
         self, batch_inds: np.ndarray, env: VecNormalize | None = None
     ) -> JointReplayBufferSamples:
         """Gather the rows: time ``batch_inds[b]``, copy drawn here, all agents of that copy.
 
-        :param batch_inds: time indices chosen by SB3's ``sample`` (it skips the
-            invalid row under ``optimize_memory_usage``)
+        :param batch_inds: time indices ``[B]`` chosen by SB3's ``sample`` (it skips the
+            invalid row under ``optimize_memory_usage``), or ``[B, n_agents]``, one per agent
+            (:meth:`sample_per_agent`; each agent's copy is then drawn on its own too)
         :param env: optional ``VecNormalize`` for the observations and rewards
         """
-        copies = np.random.randint(0, self.n_copies, size=len(batch_inds))
-        env_inds = copies[:, None] * self.n_agents + np.arange(self.n_agents)  # [B, n_agents]
-        t = np.asarray(batch_inds)[:, None]  # [B, 1], broadcasts against env_inds
+        batch_inds = np.asarray(batch_inds)
+        copies = np.random.randint(0, self.n_copies, size=batch_inds.shape)  # [B] or [B, n_agents]
+        env_inds = copies.reshape(len(batch_inds), -1) * self.n_agents + np.arange(
+            self.n_agents
+        )  # [B, n_agents]
+        t = batch_inds.reshape(len(batch_inds), -1)  # [B, 1] (broadcasts against env_inds) or [B, n_agents]
 
         if self.optimize_memory_usage:
             next_obs = self.observations[(t + 1) % self.buffer_size, env_inds]

@@ -238,7 +238,7 @@ class MPEParallelEnv(ScenarioEnv):
     truncation after ``max_cycles`` steps (MPE tasks have no terminal state),
     and at that step every agent's info holds ``"episode_metrics"``.
 
-    Team reward per step is ``team_reward_weight * sum(agent rewards)``.
+    Reported team return per step: ``team_return_weight * sum(agent rewards)``.
 
     :param scenario: the scenario; it builds the world in ``make_world``.
     :param world: the world built by ``scenario``.
@@ -248,8 +248,8 @@ class MPEParallelEnv(ScenarioEnv):
 
     metadata: dict[str, Any] = {**ScenarioEnv.metadata, "render_fps": 10, "name": "mpe_parallel"}
 
-    #: Weight that turns the sum of agent rewards into the team reward.
-    team_reward_weight: float = 1.0
+    #: Weight that turns the sum of agent rewards into the reported team return.
+    team_return_weight: float = 1.0
 
     #: Side of the square ``rgb_array`` frame in pixels.
     frame_size: int = 700

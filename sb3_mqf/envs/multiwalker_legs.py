@@ -70,9 +70,11 @@ class MultiWalkerLegsEnv(ScenarioEnv):
     the package to the end earns about 101 per walker-team with terrain 30
     (paper: MQF 94.6 on 2A1W, 91.3 on 4A2W) and about 800 with terrain 100.
 
-    Team reward per step is ``team_reward_weight * sum(agent rewards)`` with
-    ``team_reward_weight = 0.5``: each walker's reward is carried by its two
-    legs, and the paper reports the sum over walkers.
+    Reported team return per step: ``team_return_weight * sum(agent rewards)``
+    with ``team_return_weight = 0.5``: each walker's reward is carried by its two
+    legs, and the paper reports the sum over walkers. Team-reward learners
+    (MQF, CQF, ...) train on the plain sum over legs, as the paper and the
+    authors' code (``R_total = Rs.sum(...)``) do.
 
     Episode metrics (in every agent's info at the step where the episode
     ends, under ``"episode_metrics"``): ``{"balanced": 1.0 if no walker fell
@@ -102,8 +104,8 @@ class MultiWalkerLegsEnv(ScenarioEnv):
     metadata: dict[str, Any] = {**ScenarioEnv.metadata, "render_fps": FPS, "name": "multiwalker_legs"}
     action_meaning = "hip, knee"
 
-    #: Each walker's reward is carried by two legs: halve the sum over legs.
-    team_reward_weight: float = 0.5
+    #: Each walker's reward is carried by two legs: the reported team return halves the sum over legs.
+    team_return_weight: float = 0.5
 
     def __init__(
         self,

@@ -13,7 +13,7 @@ joint transitions of one copy at one time step
     L_mu   = -mean_B mixer_s(Q_1(o_1, mu_1(o_1)), ..., Q_N(o_N, mu_N(o_N)))  # all actions from the actors
     w_T   <- tau * w + (1 - tau) * w_T                               # actors, critics and mixer
 
-``r_team = team_reward_weight * sum_j r_j`` and ``d`` is the copy's terminal flag.
+``r_team = sum_j r_j`` and ``d`` is the copy's terminal flag.
 The actor loss is FACMAC's centralised policy gradient: unlike MADDPG, which
 replaces only agent ``i``'s replayed action, every action is the current actors',
 so each actor is improved against the other agents' current policies. The

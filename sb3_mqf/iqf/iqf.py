@@ -36,6 +36,10 @@ class IQF(QF):
     :param agent_id: append a one-hot agent id to each agent's observation
     :param target_update_interval: ``None``: soft updates; an int: copy the online networks onto
         the targets every that many VecEnv steps, i.e. environment steps of each copy
+    :param replay_buffer_kwargs: keyword arguments of the
+        :class:`~sb3_mqf.common.buffers.JointReplayBuffer`, e.g. SB3's
+        ``dict(handle_timeout_termination=False)``: time-limit truncations become terminals
+        (no bootstrap through them), as in the authors' walker runs on PettingZoo 1.23
 
     Timesteps count agent transitions, ``train_freq`` and ``gradient_steps`` environment steps
     (:func:`~sb3_mqf.common.utils.indices_per_copy`). SB3 also counts an episode per agent,
@@ -58,6 +62,7 @@ class IQF(QF):
         train_freq: int | tuple[int, str] = 1,
         gradient_steps: int = 1,
         action_noise: ActionNoise | None = None,
+        replay_buffer_kwargs: dict[str, Any] | None = None,
         share_parameters: bool = True,
         agent_id: bool = False,
         exploration_fraction: float = 0.1,
@@ -66,6 +71,10 @@ class IQF(QF):
         loss: str = "mse",
         max_grad_norm: float | None = None,
         double_q: bool = False,
+        reward_clip: float | None = None,
+        exploration_episode_power: float | None = None,
+        warmup_policy: str = "uniform",
+        stored_action_scale: float = 1.0,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -81,7 +90,6 @@ class IQF(QF):
             )
         env = resolve_env(env, self.layout, type(self).__name__, seed)
         n_agents = None if env is None else require_agents_layout(env, type(self).__name__)
-        self.team_reward_weight = float(getattr(env, "team_reward_weight", 1.0)) if env is not None else 1.0
         policy_kwargs = dict(policy_kwargs or {})
         if n_agents is not None:
             policy_kwargs.update(n_agents=n_agents, share_parameters=share_parameters, agent_id=agent_id)
@@ -99,13 +107,20 @@ class IQF(QF):
             gradient_steps=gradient_steps,
             action_noise=action_noise,
             replay_buffer_class=JointReplayBuffer,
-            replay_buffer_kwargs={"n_agents": n_agents} if n_agents is not None else None,
+            replay_buffer_kwargs={
+                **(replay_buffer_kwargs or {}),
+                **({} if n_agents is None else {"n_agents": n_agents}),
+            },
             exploration_fraction=exploration_fraction,
             exploration_initial_eps=exploration_initial_eps,
             exploration_final_eps=exploration_final_eps,
             loss=loss,
             max_grad_norm=max_grad_norm,
             double_q=double_q,
+            reward_clip=reward_clip,
+            exploration_episode_power=exploration_episode_power,
+            warmup_policy=warmup_policy,
+            stored_action_scale=stored_action_scale,
             stats_window_size=stats_window_size,
             tensorboard_log=tensorboard_log,
             policy_kwargs=policy_kwargs,

@@ -13,7 +13,7 @@ step, for every agent at once::
 
 ``reward="individual"`` (MADDPG-Ind): ``r_i`` is agent ``i``'s own reward and
 ``d_i`` its own terminal flag. ``reward="team"`` (MADDPG-Team): every critic
-learns the team reward ``team_reward_weight * sum_j r_j`` with the copy's
+learns the team reward ``sum_j r_j`` with the copy's
 terminal flag. The losses are sums over agents, so every actor and critic gets
 the gradient of its own loss whatever the number of agents.
 
@@ -142,7 +142,6 @@ class MADDPG(BudgetChecks, CriticLearningRate, OffPolicyAlgorithm):
             action_noise = make_action_noise(noise_type, noise_std, env.action_space)  # checks the settings
         else:
             check_noise(noise_type, noise_std)
-        self.team_reward_weight = float(getattr(env, "team_reward_weight", 1.0)) if env is not None else 1.0
         self.reward = reward
         self.critic_learning_rate = critic_learning_rate
         self.noise_type = noise_type
@@ -204,12 +203,12 @@ class MADDPG(BudgetChecks, CriticLearningRate, OffPolicyAlgorithm):
 
         :param data: a joint replay sample
         :return: ``individual``: each agent's reward and own terminal flag;
-            ``team``: ``team_reward_weight * sum_j r_j`` and the copy's terminal flag for every agent
+            ``team``: ``sum_j r_j`` and the copy's terminal flag for every agent
         """
         rewards = data.rewards.reshape(-1, self.n_agents)
         if self.reward == "individual":
             return rewards, data.agent_dones.reshape(-1, self.n_agents)
-        team = self.team_reward_weight * rewards.sum(dim=1, keepdim=True)
+        team = rewards.sum(dim=1, keepdim=True)
         return team.expand_as(rewards), data.dones.reshape(-1, 1).expand_as(rewards)
 
     def target_actions(self, next_obs: th.Tensor) -> th.Tensor:

@@ -27,12 +27,15 @@ from sb3_mqf.iqf.iqf import IQF
 from sb3_mqf.mqf.policies import MixedQFunctionalPolicy, MlpMixedQFunctional
 from sb3_mqf.qf.qf import AgentBatch
 
+#: how a row's agents' terminal flags make the mixed target's flag
+MIXED_TERMINALS = ("any", "all")
+
 
 class MQF(IQF):
     """Mixed Q-functionals on the agents layout.
 
-    The team reward is ``team_reward_weight * sum_i r_i`` (the env's
-    ``team_reward_weight``, 1 unless the env says otherwise); the global state the
+    The team reward is ``sum_i r_i``, the paper's "sum of agents' rewards" (an env's
+    ``team_return_weight`` scales only the reported team return); the global state the
     mixer sees is the concatenation of all agents' observations, standardised with
     running statistics by default for QMIX (``normalize_state``). Timesteps count
     agent transitions (:func:`~sb3_mqf.common.utils.indices_per_copy`).
@@ -42,6 +45,14 @@ class MQF(IQF):
     :param env: an agents-layout VecEnv (``make_vec_env(id, layout="agents")``) or a scenario id
     :param mixer: ``"vdn"`` (sum) or ``"qmix"`` (state-conditioned monotonic mixing network)
     :param mixer_kwargs: mixer options, e.g. ``dict(embed_dim=32, hypernet_embed=64)`` for QMIX
+    :param independent_minibatches: draw each agent's rows of a minibatch on their own (time
+        step and copy), as the authors' per-agent buffers do, instead of one joint transition
+        per row; the mixed values, targets and rewards then combine different time steps.
+        Its fixed point is each agent's own Q on its own reward (independent learning).
+        Emulates the authors' code for the ablation; never a default
+    :param mixed_terminal: terminal flag of a row of the mixed target: ``"any"`` agent's
+        (default; all agents of a joint transition end together) or ``"all"`` agents', the
+        authors' ``torch.all(Dones)``, which over independently drawn rows is almost never set
     :param normalize_state: standardise the mixer's global state with running statistics,
         updated from every training batch, clipped to ``+-5``, saved with the model and frozen
         outside training (:class:`~sb3_mqf.common.mixers.RunningStateNorm`). ``None`` (default):
@@ -88,6 +99,8 @@ class MQF(IQF):
         env: GymEnv | str,
         mixer: str = "vdn",
         mixer_kwargs: dict[str, Any] | None = None,
+        independent_minibatches: bool = False,
+        mixed_terminal: str = "any",
         normalize_state: bool | None = None,
         learning_rate: float | Schedule = 1e-3,
         buffer_size: int = 500_000,
@@ -99,6 +112,7 @@ class MQF(IQF):
         train_freq: int | tuple[int, str] = 1,
         gradient_steps: int = 1,
         action_noise: ActionNoise | None = None,
+        replay_buffer_kwargs: dict[str, Any] | None = None,
         share_parameters: bool = True,
         agent_id: bool = False,
         exploration_fraction: float = 0.1,
@@ -107,6 +121,10 @@ class MQF(IQF):
         loss: str = "mse",
         max_grad_norm: float | None = None,
         double_q: bool = False,
+        reward_clip: float | None = None,
+        exploration_episode_power: float | None = None,
+        warmup_policy: str = "uniform",
+        stored_action_scale: float = 1.0,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -115,6 +133,12 @@ class MQF(IQF):
         device: th.device | str = "auto",
         _init_setup_model: bool = True,
     ) -> None:
+        if mixed_terminal not in MIXED_TERMINALS:
+            raise ValueError(
+                f"Unknown mixed_terminal {mixed_terminal!r}: valid ones are {', '.join(MIXED_TERMINALS)}"
+            )
+        self.independent_minibatches = bool(independent_minibatches)
+        self.mixed_terminal = mixed_terminal
         self.normalize_state = mixer == "qmix" if normalize_state is None else bool(normalize_state)
         policy_kwargs = {
             **(policy_kwargs or {}),
@@ -135,6 +159,7 @@ class MQF(IQF):
             train_freq=train_freq,
             gradient_steps=gradient_steps,
             action_noise=action_noise,
+            replay_buffer_kwargs=replay_buffer_kwargs,
             share_parameters=share_parameters,
             agent_id=agent_id,
             exploration_fraction=exploration_fraction,
@@ -143,6 +168,10 @@ class MQF(IQF):
             loss=loss,
             max_grad_norm=max_grad_norm,
             double_q=double_q,
+            reward_clip=reward_clip,
+            exploration_episode_power=exploration_episode_power,
+            warmup_policy=warmup_policy,
+            stored_action_scale=stored_action_scale,
             stats_window_size=stats_window_size,
             tensorboard_log=tensorboard_log,
             policy_kwargs=policy_kwargs,
@@ -157,17 +186,26 @@ class MQF(IQF):
         size = batch.observations.shape[0]
         states = batch.observations.reshape(size, -1)
         next_states = batch.next_observations.reshape(size, -1)
-        team_rewards = self.team_reward_weight * batch.rewards.sum(dim=1, keepdim=True)  # [B, 1]
+        team_rewards = batch.rewards.sum(dim=1, keepdim=True)  # [B, 1]
+        if self.mixed_terminal == "any":
+            dones = batch.agent_dones.amax(dim=1, keepdim=True)
+        else:
+            dones = batch.agent_dones.amin(dim=1, keepdim=True)
         if self.policy.training:
             self.policy.update_state_norm(states)
         with th.no_grad():
             next_values = self.policy.next_values(batch.next_observations, self.double_q)  # [B, N]
             next_total = self.policy.mix(next_values, next_states, target=True)  # [B, 1]
-            targets = team_rewards + (1.0 - batch.dones) * batch.discounts * next_total
+            targets = team_rewards + (1.0 - dones) * batch.discounts * next_total
         q_total = self.policy.mix(
             self.policy.q_values(batch.observations, batch.actions), states
         )  # [B, C, 1]
         return q_total, targets.unsqueeze(1)
+
+    def _sample_replay(self, batch_size: int) -> Any:
+        if self.independent_minibatches:
+            return self.replay_buffer.sample_per_agent(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+        return super()._sample_replay(batch_size)
 
     def _update_targets(self, tau: float) -> None:
         super()._update_targets(tau)

@@ -15,6 +15,7 @@ saving) is shared.
 
 from __future__ import annotations
 
+import math
 from typing import Any, ClassVar, NamedTuple, TypeVar
 
 import numpy as np
@@ -35,6 +36,7 @@ from sb3_mqf.qf.policies import MlpQFunctional, QFunctionalPolicy
 SelfQF = TypeVar("SelfQF", bound="QF")
 
 LOSSES = {"mse": F.mse_loss, "huber": F.smooth_l1_loss}
+WARMUP_POLICIES = ("uniform", "greedy")
 
 
 class AgentBatch(NamedTuple):
@@ -83,6 +85,19 @@ class QF(BudgetChecks, OffPolicyAlgorithm):
     :param max_grad_norm: clip the gradient norm to this value (``None``: no clipping)
     :param double_q: bootstrap from the target network's value at the online network's greedy
         action (double Q-learning) instead of the target network's max
+    :param reward_clip: clip each agent's per-step reward to ``[-reward_clip, reward_clip]``
+        before the target (``None``: no clip). The authors' code clips at 100
+    :param exploration_episode_power: ``p`` of the authors' epsilon ``1 / episode ** (1 / p)``
+        (``p = 5`` there), ``episode`` counting the episodes since learning started, from 1;
+        replaces the linear schedule. ``None`` (default): DQN's linear schedule
+    :param warmup_policy: the actions before ``learning_starts``: ``"uniform"`` (SB3's, the
+        default) or ``"greedy"``, the untrained network's greedy action on fresh candidates
+        (no noise, no epsilon), as the authors' particle-world programs warm up
+    :param stored_action_scale: replay stores ``stored_action_scale * action`` (scaled space)
+        while acting and the greedy search stay in ``[-1, 1]``. 1 (default): what was done.
+        Emulates the authors' particle-world programs, whose env scales the action array in
+        place by the agent's acceleration before it is stored (5 landmark, 3 predator);
+        a defect kept for the ablation, never a default
     :param stats_window_size: episodes averaged for the rollout logs
     :param tensorboard_log: TensorBoard log folder
     :param policy_kwargs: policy keyword arguments (``net_arch``, ``basis``, ``rank``,
@@ -124,6 +139,10 @@ class QF(BudgetChecks, OffPolicyAlgorithm):
         loss: str = "mse",
         max_grad_norm: float | None = None,
         double_q: bool = False,
+        reward_clip: float | None = None,
+        exploration_episode_power: float | None = None,
+        warmup_policy: str = "uniform",
+        stored_action_scale: float = 1.0,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -144,6 +163,20 @@ class QF(BudgetChecks, OffPolicyAlgorithm):
         if not exploration_fraction >= 0.0:  # above 1: a run cut short of the budget the decay was set for
             raise ValueError(
                 f"exploration_fraction={exploration_fraction!r} is out of range: expected a number >= 0"
+            )
+        for name, value in (
+            ("reward_clip", reward_clip),
+            ("exploration_episode_power", exploration_episode_power),
+        ):
+            if value is not None and not (isinstance(value, (int, float)) and 0 < value < math.inf):
+                raise ValueError(f"{name}={value!r} is out of range: expected None or a finite number > 0")
+        if not (isinstance(stored_action_scale, (int, float)) and 0 < stored_action_scale < math.inf):
+            raise ValueError(
+                f"stored_action_scale={stored_action_scale!r} is out of range: expected a finite number > 0"
+            )
+        if warmup_policy not in WARMUP_POLICIES:
+            raise ValueError(
+                f"Unknown warmup_policy {warmup_policy!r}: valid ones are {', '.join(WARMUP_POLICIES)}"
             )
         if exploration_final_eps > exploration_initial_eps:
             raise ValueError(
@@ -196,6 +229,13 @@ class QF(BudgetChecks, OffPolicyAlgorithm):
         self.loss = loss
         self.max_grad_norm = max_grad_norm
         self.double_q = double_q
+        self.reward_clip = None if reward_clip is None else float(reward_clip)
+        self.exploration_episode_power = (
+            None if exploration_episode_power is None else float(exploration_episode_power)
+        )
+        self.warmup_policy = warmup_policy
+        self.stored_action_scale = float(stored_action_scale)
+        self._warmup_episodes: int | None = None  # SB3's episode count when learning started
         if _init_setup_model:
             self._setup_model()
 
@@ -214,18 +254,29 @@ class QF(BudgetChecks, OffPolicyAlgorithm):
         interval = self.target_update_interval
         if interval is not None and (self.num_timesteps // self.n_envs) % interval == 0:
             self._update_targets(tau=1.0)
-        self.exploration_rate = self.exploration_schedule(self._current_progress_remaining)
+        if self.exploration_episode_power is None:
+            self.exploration_rate = self.exploration_schedule(self._current_progress_remaining)
+        elif self.num_timesteps <= self.learning_starts:
+            self.exploration_rate = 1.0
+        else:  # SB3 counts an episode per VecEnv index, after this call: the warm-up's are all in now
+            if self._warmup_episodes is None:
+                self._warmup_episodes = self._episode_num
+            episode = (self._episode_num - self._warmup_episodes) // self.n_envs + 1
+            self.exploration_rate = float(episode ** (-1.0 / self.exploration_episode_power))
         self.logger.record("rollout/exploration_rate", self.exploration_rate)
 
     def _agent_batch(self, data: Any) -> AgentBatch:
         """View a replay sample as ``[B, n_agents, ...]`` tensors."""
         batch = data.observations.shape[0]
         discounts = getattr(data, "discounts", None)
+        rewards = data.rewards.reshape(batch, self.n_agents)
+        if self.reward_clip is not None:
+            rewards = rewards.clamp(-self.reward_clip, self.reward_clip)
         return AgentBatch(
             observations=data.observations.reshape(batch, self.n_agents, -1),
             actions=data.actions.reshape(batch, self.n_agents, -1),
             next_observations=data.next_observations.reshape(batch, self.n_agents, -1),
-            rewards=data.rewards.reshape(batch, self.n_agents),
+            rewards=rewards,
             dones=data.dones.reshape(batch, 1),
             agent_dones=getattr(data, "agent_dones", data.dones).reshape(batch, -1),
             discounts=self.gamma if discounts is None else discounts.reshape(batch, 1),
@@ -246,7 +297,7 @@ class QF(BudgetChecks, OffPolicyAlgorithm):
         losses = th.zeros(gradient_steps, device=self.device)
         q_means = th.zeros(gradient_steps, device=self.device)
         for step in range(gradient_steps):
-            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            data = self._sample_replay(batch_size)
             predictions, targets = self._predictions_and_targets(self._agent_batch(data))
             # Sum over twin critics (as TD3 does), mean over batch and agents.
             loss = (
@@ -265,6 +316,33 @@ class QF(BudgetChecks, OffPolicyAlgorithm):
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/loss", losses.mean().item())
         self.logger.record("train/q_mean", q_means.mean().item())
+
+    def _sample_replay(self, batch_size: int) -> Any:
+        """One minibatch of the replay buffer (MQF may draw each agent's rows on their own)."""
+        return self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+
+    def _sample_action(
+        self, learning_starts: int, action_noise: ActionNoise | None = None, n_envs: int = 1
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """SB3's, but with ``warmup_policy="greedy"`` the warm-up acts greedily on fresh candidates."""
+        if self.warmup_policy == "greedy" and self.num_timesteps < learning_starts:
+            assert self._last_obs is not None, "self._last_obs was not set"
+            action, _ = self.policy.predict(self._last_obs, deterministic=False)
+            return action, self.policy.scale_action(action)
+        return super()._sample_action(learning_starts, action_noise, n_envs)
+
+    def _store_transition(
+        self,
+        replay_buffer: ReplayBuffer,
+        buffer_action: np.ndarray,
+        new_obs: Any,
+        reward: np.ndarray,
+        dones: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
+        if self.stored_action_scale != 1.0:
+            buffer_action = buffer_action * np.float32(self.stored_action_scale)
+        super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
 
     def _update_targets(self, tau: float) -> None:
         """``w_T <- tau * w + (1 - tau) * w_T`` for every target network (``tau = 1``: a copy)."""

@@ -6,7 +6,8 @@ The paper's variants that differ only by one constructor argument get their
 own names and files, so that each cell of the paper's tables is one
 ``--algo``: ``mqf`` (VDN mixer) and ``mqf_qmix`` (``mixer: qmix``),
 ``maddpg`` (MADDPG-Ind, ``reward: individual``) and ``maddpg_team``
-(``reward: team``). The variant argument is written in the YAML entry, never
+(``reward: team``); ``mqf_authors`` and ``iqf_authors`` are presets that run as the
+authors' code did (``zoo_configs/mqf_authors.yml`` cites each setting). The variant argument is written in the YAML entry, never
 hidden here, so the saved ``config.yml`` of a run says exactly what ran.
 
 Classes are named by their import path and imported on first use, so an
@@ -70,6 +71,8 @@ ALGOS: dict[str, AlgoSpec] = {
         AlgoSpec("iddpg", "sb3_mqf:IDDPG", "IDDPG", "independent DDPG, one per agent"),
         AlgoSpec("mqf", "sb3_mqf:MQF", "MQF", "mixed Q-functionals, VDN mixer"),
         AlgoSpec("mqf_qmix", "sb3_mqf:MQF", "MQF-QMIX", "mixed Q-functionals, QMIX mixer"),
+        AlgoSpec("iqf_authors", "sb3_mqf:IQF", "IQF-authors", "IQF with the authors' code's settings"),
+        AlgoSpec("mqf_authors", "sb3_mqf:MQF", "MQF-authors", "MQF with the authors' code's settings"),
         AlgoSpec("mqf_qmix_pymarl", "sb3_mqf:MQF", "MQF-QMIX-pymarl", "MQF-QMIX with pymarl's recipe"),
         AlgoSpec("maddpg", "sb3_mqf:MADDPG", "MADDPG-Ind", "MADDPG trained on individual rewards"),
         AlgoSpec("maddpg_team", "sb3_mqf:MADDPG", "MADDPG-Team", "MADDPG trained on the team reward"),
@@ -105,6 +108,8 @@ def method_label(algo: str, hyperparams: dict[str, Any]) -> str:
     spec = ALGOS.get(algo)
     if spec is None:
         return algo
+    if algo.endswith("_authors"):  # a preset of settings, not one constructor argument: its own label
+        return spec.label
     if spec.class_path == "sb3_mqf:MQF":
         if str(hyperparams.get("mixer", "vdn")) != "qmix":
             return "MQF"

@@ -9,6 +9,25 @@ evaluation of another model of the run (``--load-best``: ``best_model.zip``;
 ``--load-checkpoint N``: ``rl_model_<N>_steps.zip``) goes to
 ``<run>/evaluation_<model>.json`` instead, so ``report`` only ever uses the
 final model's (:func:`~sb3_mqf.zoo.run_folder.evaluation_file`).
+
+Two protocols (``--protocol``, :data:`PROTOCOLS`):
+
+- ``starts`` (the default): ``--n-envs`` env copies (a walker copy gives all its
+  episodes one start, so ``-n 100 --n-envs 100`` is 100 starts), greedy over the
+  policy's *fixed* candidate set (``predict(deterministic=True)``), written to
+  ``final_evaluation.json``. Loading the model reseeds the copies with the run's
+  training seed (copy ``c``: ``<training seed> + c``), whatever ``--seed`` says;
+  this is kept so that committed evaluations repeat (:func:`evaluate_episodes`).
+- ``authors``: as the authors' walker code tests, one env copy seeded once with
+  ``seed`` (one walker start per run), 10 episodes by default, greedy over a
+  *fresh* candidate set at every step (no epsilon), torch's generator seeded
+  with ``seed`` so the draws repeat; written to ``final_evaluation_authors.json``,
+  which ``report`` does not read. Methods without candidate sets (the DDPG
+  family) act as under ``starts``.
+
+Each file records the protocol, the env copies and the base seed they were
+really reset with (``env_seed``), the candidate set (``fixed``, ``fresh``, or
+``null`` for an actor) and the team return of every episode (``episode_returns``).
 """
 
 from __future__ import annotations
@@ -27,6 +46,7 @@ from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.run_folder import (
     BEST_MODEL,
     CHECKPOINT,
+    FINAL_EVALUATION,
     evaluation_file,
     history_file,
     load_config,
@@ -36,7 +56,77 @@ from sb3_mqf.zoo.run_folder import (
 from sb3_mqf.zoo.runs import find_run, run_status
 from sb3_mqf.zoo.stats import mean_ci
 
-__all__ = ["choose_model", "evaluate_command", "evaluate_run", "load_model", "write_gif"]
+__all__ = [
+    "PROTOCOLS",
+    "FreshCandidates",
+    "choose_model",
+    "default_episodes",
+    "evaluate_command",
+    "evaluate_episodes",
+    "evaluate_run",
+    "load_model",
+    "summarize",
+    "write_gif",
+]
+
+#: ``--protocol`` -> what it plays (see the module docstring).
+PROTOCOLS = {
+    "starts": "--n-envs env copies (one walker start each), the fixed candidate set",
+    "authors": "one env copy (one start per run), fresh candidate actions at every step",
+}
+#: Test episodes when ``-n`` is not given: the default here, and the authors' 10.
+_DEFAULT_EPISODES = {"starts": 100, "authors": 10}
+
+
+def default_episodes(protocol: str) -> int:
+    """``-n``'s default under ``protocol``: 100, or the authors' 10 test episodes."""
+    return _DEFAULT_EPISODES[protocol]
+
+
+def _check_protocol(protocol: str, n_envs: int) -> None:
+    """:raises ZooError: an unknown protocol, or ``authors`` with more than one env copy"""
+    if protocol not in PROTOCOLS:
+        raise ZooError(f"unknown protocol {protocol!r}; valid protocols: {', '.join(PROTOCOLS)}")
+    if protocol == "authors" and n_envs != 1:
+        raise ZooError(
+            f"--protocol authors plays one env copy (one start per run, as the authors' code); "
+            f"got --n-envs {n_envs}: leave --n-envs out or set it to 1"
+        )
+
+
+class FreshCandidates:
+    """Greedy actions of a Q-functional model over a fresh candidate set at every call.
+
+    ``model.predict(deterministic=True)`` maximises over the policy's fixed
+    evaluation set; the authors' test episodes draw new uniform candidates at every
+    step. The policy's own ``predict(deterministic=False)`` does that
+    (:meth:`~sb3_mqf.qf.policies.QFunctionalPolicy.greedy` over
+    ``sampler.sample()``): the algorithm's epsilon-greedy exploration lives in the
+    algorithm's ``predict``, which is bypassed, so the action is greedy. Each call
+    draws one set shared by all agents of the batch; the draws come from torch's
+    global generator (:func:`evaluate_episodes` seeds it).
+
+    :param model: a trained algorithm whose policy is a
+        :class:`~sb3_mqf.qf.policies.QFunctionalPolicy`
+    """
+
+    def __init__(self, model: Any):
+        self.model = model
+
+    def predict(
+        self,
+        observation: Any,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        return self.model.policy.predict(observation, state, episode_start, deterministic=False)
+
+
+def _has_candidates(model: Any) -> bool:
+    from sb3_mqf.qf.policies import QFunctionalPolicy
+
+    return isinstance(getattr(model, "policy", None), QFunctionalPolicy)
 
 
 def choose_model(
@@ -95,7 +185,7 @@ def load_model(
     return load_algorithm(cls, path, advice, env=env, device=device)
 
 
-def evaluate_run(
+def evaluate_episodes(
     run_dir: str | Path,
     n_episodes: int = 100,
     n_envs: int = 1,
@@ -103,18 +193,57 @@ def evaluate_run(
     checkpoint: bool = False,
     device: str = "auto",
     model: str | None = None,
-) -> dict[str, dict[str, float]]:
-    """Greedy evaluation of a run: ``{name: {"mean", "ci95", "std", "n"}}`` for reward, length and metrics."""
+    protocol: str = "starts",
+    sample_seed: int | None = None,
+) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Play the greedy test episodes of a run under ``protocol``.
+
+    Loading a model with an env reseeds that env with the run's training seed (SB3's
+    ``_setup_model`` calls ``set_random_seed(model.seed)``, which calls ``env.seed``), so under
+    ``starts`` the copies are reset with ``<training seed> + c``, not ``seed + c``, as they
+    always were (kept so that committed evaluations repeat). ``authors`` seeds its copy with
+    ``seed`` after loading. The base seed the copies were really reset with is returned as
+    ``env_seed``.
+
+    :param sample_seed: ``authors`` only: the seed of torch's global generator, which draws the
+        fresh candidate sets (default ``seed``); as under ``starts``, loading the model has already
+        reseeded torch, NumPy and ``random`` with the run's training seed
+    :return: ``({"reward": [n], "length": [n], <metric>: [n], ...}, {"candidate_set", "env_seed"})``,
+        the candidate set being ``"fixed"``, ``"fresh"``, or ``None`` for a method that has none
+        (an actor)
+    :raises ZooError: an unknown protocol, or ``authors`` with ``n_envs != 1``
+    """
     from sb3_mqf.zoo.callbacks import collect_episodes
 
+    _check_protocol(protocol, n_envs)
     run_dir = Path(run_dir)
     config = load_config(run_dir)
+    fresh = protocol == "authors"
     env = make_env(config["algo"], config["env"], config["hyperparams"], n_envs, seed)
     try:
         loaded = load_model(run_dir, config, env, checkpoint, device, model)
-        episodes = collect_episodes(loaded, env, n_episodes, deterministic=True)
+        if fresh:
+            env.seed(seed)  # undo the load's reseeding: the start is --seed's
+            env_seed = seed
+        else:
+            env_seed = seed if loaded.seed is None else int(loaded.seed)
+        candidates = _has_candidates(loaded)
+        if fresh and candidates:
+            import torch
+
+            torch.manual_seed(seed if sample_seed is None else sample_seed)  # after the load's seeding
+            actor: Any = FreshCandidates(loaded)
+        else:
+            actor = loaded
+        episodes = collect_episodes(actor, env, n_episodes, deterministic=True)
     finally:
         env.close()
+    candidate_set = ("fresh" if fresh else "fixed") if candidates else None
+    return episodes, {"candidate_set": candidate_set, "env_seed": env_seed}
+
+
+def summarize(episodes: dict[str, np.ndarray]) -> dict[str, dict[str, float]]:
+    """``{name: {"mean", "ci95", "std", "n"}}`` of each per-episode array (Student's t interval)."""
     summary = {}
     for name, values in episodes.items():
         mean, half, n = mean_ci(values)
@@ -125,6 +254,22 @@ def evaluate_run(
             "n": n,
         }
     return summary
+
+
+def evaluate_run(
+    run_dir: str | Path,
+    n_episodes: int = 100,
+    n_envs: int = 1,
+    seed: int = 0,
+    checkpoint: bool = False,
+    device: str = "auto",
+    model: str | None = None,
+    protocol: str = "starts",
+) -> dict[str, dict[str, float]]:
+    """Greedy evaluation of a run: ``{name: {"mean", "ci95", "std", "n"}}`` for reward, length and metrics
+    (:func:`evaluate_episodes`, :func:`summarize`)."""
+    episodes, _ = evaluate_episodes(run_dir, n_episodes, n_envs, seed, checkpoint, device, model, protocol)
+    return summarize(episodes)
 
 
 def write_gif(
@@ -171,8 +316,11 @@ def evaluate_command(args: Any) -> int:
         run_dir = find_run(args.log_folder, args.algo, args.env, args.exp_id)
     else:
         raise ZooError("evaluate needs a run folder, or --algo and --env (with -f and --exp-id)")
-    if args.n_episodes < 1 or args.n_envs < 1:
+    protocol = getattr(args, "protocol", "starts")
+    n_episodes = default_episodes(protocol) if args.n_episodes is None else args.n_episodes
+    if n_episodes < 1 or args.n_envs < 1:
         raise ZooError("--n-episodes and --n-envs must be >= 1")
+    _check_protocol(protocol, args.n_envs)
     import torch
 
     # Acting on a few env copies is a batch of a few rows: extra threads only add synchronisation
@@ -181,24 +329,43 @@ def evaluate_command(args: Any) -> int:
     config = load_config(run_dir)
     load_checkpoint, load_best = getattr(args, "load_checkpoint", None), getattr(args, "load_best", False)
     model_name = choose_model(run_dir, config, args.checkpoint, load_checkpoint, load_best)
-    summary = evaluate_run(run_dir, args.n_episodes, args.n_envs, args.seed, False, args.device, model_name)
+    episodes, played = evaluate_episodes(
+        run_dir, n_episodes, args.n_envs, args.seed, False, args.device, model_name, protocol
+    )
+    candidate_set = played["candidate_set"]
+    summary = summarize(episodes)
     print(
         f"{config.get('label', config['algo'])} on {config['env']} (seed {config['seed']}, {run_dir}, {model_name}):"
     )
-    print(f"{args.n_episodes} greedy episodes, mean +- 95% CI (Student's t over episodes)")
+    if protocol == "starts":
+        print(f"{n_episodes} greedy episodes, mean +- 95% CI (Student's t over episodes)")
+    else:
+        how = "fresh candidate actions at every step" if candidate_set == "fresh" else "its actor"
+        print(
+            f"{n_episodes} greedy episodes on one env copy (seed {args.seed}, {how}; protocol {protocol}), "
+            "mean +- 95% CI (Student's t over episodes)"
+        )
     width = max(len(name) for name in summary)
     for name, s in summary.items():
         label = "team reward" if name == "reward" else name
         print(f"  {label:<{max(width, 11)}}  {_fmt(s['mean'])} +- {_fmt(s['ci95'])}")
     if not args.no_save:
         out = {
-            "n_episodes": args.n_episodes,
+            "n_episodes": n_episodes,
             "seed": args.seed,
             "checkpoint": args.checkpoint,
             "model": model_name,
+            "protocol": protocol,
+            "n_envs": args.n_envs,
+            "env_seed": played["env_seed"],
+            "candidate_set": candidate_set,
             "metrics": summary,
+            "episode_returns": [float(r) for r in episodes["reward"]],
         }
-        write_final_evaluation(run_dir, out, evaluation_file(model_name, config["env"]))
+        name = evaluation_file(model_name, config["env"], protocol)
+        write_final_evaluation(run_dir, out, name)
+        if protocol != "starts":
+            print(f"wrote {run_dir / name} (report reads {FINAL_EVALUATION} only)")
     if args.gif:
         frames = write_gif(run_dir, args.gif, args.seed, args.fps, model_name=model_name)
         print(f"wrote {args.gif} ({frames} frames)")

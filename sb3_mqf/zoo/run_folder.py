@@ -19,6 +19,8 @@ largest existing (``<env_id>`` as :func:`env_folder_name` writes it: ``:`` of a
     train.lock             held while a process trains the run (:mod:`~sb3_mqf.zoo.locks`)
     final_evaluation.json  written by ``sb3-mqf evaluate`` of the final model (``report`` reads it)
     evaluation_<model>.json  ``evaluate --load-best`` / ``--load-checkpoint`` (``report`` does not)
+    final_evaluation_authors.json  ``evaluate --protocol authors`` (and ``evaluation_<model>_authors.json``;
+                           ``report`` does not read them)
     tb/                    TensorBoard events (with bare -tb)
 
 Files that a kill could leave half-written go through :func:`atomic_write`;
@@ -115,17 +117,20 @@ def history_file(env_steps: int) -> str:
     return f"rl_model_{int(env_steps)}_steps.zip"
 
 
-def evaluation_file(model: str, env_id: str) -> str:
-    """Where ``evaluate`` writes the evaluation of the model file ``model``.
+def evaluation_file(model: str, env_id: str, protocol: str = "starts") -> str:
+    """Where ``evaluate`` writes the evaluation of the model file ``model`` under ``protocol``.
 
     The final model (and ``checkpoint.zip``, the latest state of an unfinished
     run) go to ``final_evaluation.json``, which ``report`` reads; any other
     model (``best_model.zip``, ``rl_model_<N>_steps.zip``) to
-    ``evaluation_<stem>.json``, which ``report`` does not read.
+    ``evaluation_<stem>.json``, which ``report`` does not read. Any protocol but
+    the default ``starts`` adds ``_<protocol>`` to the stem
+    (``final_evaluation_authors.json``), so a run keeps both and ``report`` reads
+    the default one only.
     """
-    if model in (model_file(env_id), CHECKPOINT):
-        return FINAL_EVALUATION
-    return f"evaluation_{Path(model).stem}.json"
+    final = model in (model_file(env_id), CHECKPOINT)
+    stem = Path(FINAL_EVALUATION).stem if final else f"evaluation_{Path(model).stem}"
+    return f"{stem}.json" if protocol == "starts" else f"{stem}_{protocol}.json"
 
 
 def damaged_name(name: str) -> str:
@@ -175,8 +180,17 @@ def write_config(run_dir: str | Path, config: dict[str, Any]) -> None:
 def write_final_evaluation(run_dir: str | Path, result: dict[str, Any], name: str = FINAL_EVALUATION) -> None:
     """Write ``final_evaluation.json`` (or ``name``, see :func:`evaluation_file`); ``report`` prefers the
     former over the training-time evaluations."""
-    text = json.dumps(result, indent=2, allow_nan=True)
+    text = _NUMBER_LIST.sub(_one_line, json.dumps(result, indent=2, allow_nan=True))
     atomic_write(Path(run_dir) / name, lambda tmp: tmp.write_text(text))
+
+
+#: A JSON list of numbers as ``indent`` spreads it, one number a line (10 000 episode returns).
+_NUMBER = r"(?:-?(?:\d+(?:\.\d*)?(?:[eE][-+]?\d+)?|Infinity)|NaN)"
+_NUMBER_LIST = re.compile(rf"\[\s*({_NUMBER}(?:,\s*{_NUMBER})*)\s*\]")
+
+
+def _one_line(match: re.Match[str]) -> str:
+    return "[" + ", ".join(x.strip() for x in match.group(1).split(",")) + "]"
 
 
 def _stack(evaluations: Sequence[dict[str, np.ndarray]], name: str) -> np.ndarray:
@@ -284,12 +298,16 @@ def read_curve(run_dir: str | Path, metric: str) -> tuple[np.ndarray, np.ndarray
         raise DamagedFileError(path, _reason(exc), "move the run out of the log folder") from None
 
 
-def read_final_evaluation(run_dir: str | Path) -> dict[str, Any] | None:
-    """``final_evaluation.json`` of a run (``None`` when there is none).
+def read_final_evaluation(run_dir: str | Path, name: str = FINAL_EVALUATION) -> dict[str, Any] | None:
+    """``final_evaluation.json`` of a run, or its file ``name`` (:func:`evaluation_file`); ``None`` when
+    there is none.
+
+    Files written before ``evaluate`` recorded them lack ``protocol`` (they are ``starts``), ``n_envs``,
+    ``candidate_set`` and ``episode_returns``.
 
     :raises DamagedFileError: when it is not readable JSON
     """
-    path = Path(run_dir) / FINAL_EVALUATION
+    path = Path(run_dir) / name
     if not path.is_file():
         return None
     try:

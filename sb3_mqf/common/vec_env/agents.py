@@ -43,7 +43,7 @@ from sb3_mqf.common.vec_env.parallel_env import (
     check_agents_present,
     check_parallel_env,
     find_episode_metrics,
-    team_reward_weight_of,
+    team_return_weight_of,
 )
 
 
@@ -68,7 +68,7 @@ class MultiAgentVecEnv(VecEnvWrapper):
 
     :param venv: SuperSuit's SB3 VecEnv over ``n_copies`` copies of the env
     :param agent_names: the agents in ``possible_agents`` order (agent index order)
-    :param team_reward_weight: factor of the team reward, ``weight * sum(agent rewards)``
+    :param team_return_weight: factor of the reported team return, ``weight * sum(agent rewards)``
     :param monitor_dir: folder for SB3-style ``monitor.csv`` files, one per copy
         (``r``, ``l``, ``t`` columns, as SB3's ``load_results`` reads them); ``None`` for none
     :param env_id: name written in the monitor files' headers
@@ -80,7 +80,7 @@ class MultiAgentVecEnv(VecEnvWrapper):
         self,
         venv: VecEnv,
         agent_names: Sequence[str],
-        team_reward_weight: float = 1.0,
+        team_return_weight: float = 1.0,
         monitor_dir: str | None = None,
         env_id: str = "",
     ):
@@ -91,7 +91,7 @@ class MultiAgentVecEnv(VecEnvWrapper):
         self.agent_names = list(agent_names)
         self.n_agents = n_agents
         self.n_copies = venv.num_envs // n_agents
-        self.team_reward_weight = float(team_reward_weight)
+        self.team_return_weight = float(team_return_weight)
         super().__init__(venv)
         self._pending_seed: int | None = None
         self._pending_options: dict[str, Any] | None = None
@@ -169,7 +169,7 @@ class MultiAgentVecEnv(VecEnvWrapper):
 
     def step_wait(self) -> VecEnvStepReturn:
         obs, rewards, dones, infos = self.venv.step_wait()
-        team = self.team_reward_weight * rewards.reshape(self.n_copies, self.n_agents).sum(
+        team = self.team_return_weight * rewards.reshape(self.n_copies, self.n_agents).sum(
             axis=1, dtype=np.float64
         )
         self._ep_returns += team
@@ -273,7 +273,7 @@ def make_agents_vec_env(
     """
     probe = factory()
     agent_names, obs_space, act_space = check_parallel_env(probe)
-    weight = team_reward_weight_of(probe)
+    weight = team_return_weight_of(probe)
     probe_obs, _ = probe.reset(seed=seed)
     check_agents_present(probe, agent_names, list(probe_obs), "after reset")
     probe.close()

@@ -29,7 +29,7 @@ from sb3_mqf.common.vec_env.parallel_env import (
     check_finite,
     check_parallel_env,
     find_episode_metrics,
-    team_reward_weight_of,
+    team_return_weight_of,
 )
 
 
@@ -45,8 +45,9 @@ class CentralEnv(gym.Env):
 
     Observation: the agents' (flattened) observations concatenated in
     ``possible_agents`` order; action: the agents' actions concatenated in the
-    same order (bounds concatenated too); reward: the team reward
-    ``team_reward_weight * sum(agent rewards)``; ``terminated`` when any agent
+    same order (bounds concatenated too); reward: the reported team return
+    ``team_return_weight * sum(agent rewards)`` (what SB3's ``Monitor`` records;
+    :class:`CentralVecEnv` hands learners the plain sum); ``terminated`` when any agent
     terminated; ``truncated`` when any agent was truncated and none
     terminated. ``info["agent_infos"]`` holds the agents' infos and, at the
     last step, ``info["episode_metrics"]`` the scenario metrics.
@@ -59,7 +60,7 @@ class CentralEnv(gym.Env):
         self.agent_names, self.agent_observation_space, self.agent_action_space = check_parallel_env(env)
         self.par_env = env
         self.n_agents = len(self.agent_names)
-        self.team_reward_weight = team_reward_weight_of(env)
+        self.team_return_weight = team_return_weight_of(env)
         self.observation_space = _tile_box(self.agent_observation_space, self.n_agents)
         self.action_space = _tile_box(self.agent_action_space, self.n_agents)
         self.metadata = getattr(env, "metadata", {})
@@ -89,7 +90,7 @@ class CentralEnv(gym.Env):
         )
         self._steps += 1
         check_finite(self.par_env, obs, rewards, f"at step {self._steps} of the episode")
-        reward = self.team_reward_weight * float(sum(rewards.get(a, 0.0) for a in self.agent_names))
+        reward = self.team_return_weight * float(sum(rewards.get(a, 0.0) for a in self.agent_names))
         terminated = any(bool(terms.get(a, False)) for a in self.agent_names)
         truncated = not terminated and any(bool(truncs.get(a, False)) for a in self.agent_names)
         info: dict[str, Any] = {"agent_infos": infos}
@@ -117,13 +118,15 @@ class CentralVecEnv(VecEnvWrapper):
 
     Adds the scenario metrics to the ``info["episode"]`` records of SB3's
     ``Monitor`` (see :func:`add_episode_metrics`), so that both layouts report
-    episodes in the same keys.
+    episodes in the same keys. Its rewards are the team reward learners train on,
+    the plain sum of agent rewards: the copies' rewards (the reported team return,
+    ``team_return_weight * sum``) divided by the weight, exact for the walkers' 0.5.
 
     :param venv: SB3 VecEnv over ``Monitor(CentralEnv(...))`` copies
     :param agent_names: the agents in concatenation order
     :param agent_observation_space: one agent's observation space
     :param agent_action_space: one agent's action space
-    :param team_reward_weight: factor of the team reward
+    :param team_return_weight: factor of the reported team return (rewards are divided by it)
     """
 
     layout = "central"
@@ -134,7 +137,7 @@ class CentralVecEnv(VecEnvWrapper):
         agent_names: Sequence[str],
         agent_observation_space: spaces.Box,
         agent_action_space: spaces.Box,
-        team_reward_weight: float = 1.0,
+        team_return_weight: float = 1.0,
     ):
         super().__init__(venv)
         self.agent_names = list(agent_names)
@@ -142,13 +145,15 @@ class CentralVecEnv(VecEnvWrapper):
         self.n_copies = venv.num_envs
         self.agent_observation_space = agent_observation_space
         self.agent_action_space = agent_action_space
-        self.team_reward_weight = float(team_reward_weight)
+        self.team_return_weight = float(team_return_weight)
 
     def reset(self) -> VecEnvObs:
         return self.venv.reset()
 
     def step_wait(self) -> VecEnvStepReturn:
         obs, rewards, dones, infos = self.venv.step_wait()
+        if self.team_return_weight != 1.0:
+            rewards = rewards / np.float32(self.team_return_weight)
         for idx in np.flatnonzero(dones):
             if "episode" in infos[idx]:
                 add_episode_metrics(infos[idx], infos[idx].get("episode_metrics", {}))
@@ -174,7 +179,7 @@ def make_central_vec_env(
     """
     probe = factory()
     agent_names, obs_space, act_space = check_parallel_env(probe)
-    weight = team_reward_weight_of(probe)
+    weight = team_return_weight_of(probe)
     probe.close()
     if monitor_dir is not None:
         os.makedirs(monitor_dir, exist_ok=True)

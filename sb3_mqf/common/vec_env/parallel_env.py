@@ -2,8 +2,11 @@
 
 Conventions shared with the scenarios:
 
-- ``team_reward_weight`` (attribute of the ``ParallelEnv``, 1.0 when absent):
-  team reward per step ``= team_reward_weight * sum(agent rewards)``.
+- ``team_return_weight`` (attribute of the ``ParallelEnv``, 1.0 when absent): the
+  REPORTED team return per step ``= team_return_weight * sum(agent rewards)`` (0.5 on
+  the walker legs, whose two legs both carry their walker's reward). A report
+  convention only: what team-reward learners train on is the plain sum, the paper's
+  "sum of agents' rewards".
 - ``info["episode_metrics"] = {name: float}`` in the agents' infos at the step
   an episode ends (success, captures, ...).
 
@@ -96,13 +99,13 @@ def check_agents_present(env: ParallelEnv, names: Sequence[str], present: Sequen
         )
 
 
-def team_reward_weight_of(env: ParallelEnv) -> float:
-    """The env's ``team_reward_weight`` (1.0 when it has none).
+def team_return_weight_of(env: ParallelEnv) -> float:
+    """The env's ``team_return_weight`` (1.0 when it has none).
 
     :param env: the ParallelEnv (wrappers forward attribute look-ups)
-    :return: the factor in ``team reward = weight * sum(agent rewards)``
+    :return: the factor in ``reported team return = weight * sum(agent rewards)``
     """
-    return float(getattr(env, "team_reward_weight", 1.0))
+    return float(getattr(env, "team_return_weight", 1.0))
 
 
 def find_episode_metrics(infos: Sequence[Mapping[str, Any]]) -> dict[str, float]:
