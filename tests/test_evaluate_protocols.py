@@ -132,11 +132,12 @@ def test_starts_is_the_default_and_records_protocol_copies_and_returns(run, draw
     result = read_final_evaluation(run)
     assert result["protocol"] == "starts" and result["n_envs"] == 2 and result["candidate_set"] == "fixed"
     assert result["seed"] == 1000 and result["model"] == f"{ENV}.zip"
-    # As before: loading the model reseeds the copies with the run's training seed, not --seed's 1000;
-    # env_seed says which seed they really started from.
+    # Loading the model reseeds the copies with the run's training seed; evaluate seeds them again
+    # with --seed, so copy c starts from 1000 + c, not from a training start.
     training_seed = load_config(run)["seed"]
-    assert result["env_seed"] == training_seed != 1000
-    assert np.array_equal(env_copies[0]["first"], _first_observation(run, 2, training_seed))
+    assert result["env_seed"] == 1000 != training_seed
+    assert np.array_equal(env_copies[0]["first"], _first_observation(run, 2, 1000))
+    assert not np.array_equal(env_copies[0]["first"], _first_observation(run, 2, training_seed))
     _check_returns(result, 4)
     assert '"episode_returns": [' in (run / "final_evaluation.json").read_text()  # one line, not one a line
     assert not (run / "final_evaluation_authors.json").exists()

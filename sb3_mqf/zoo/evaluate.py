@@ -15,9 +15,7 @@ Two protocols (``--protocol``, :data:`PROTOCOLS`):
 - ``starts`` (the default): ``--n-envs`` env copies (a walker copy gives all its
   episodes one start, so ``-n 100 --n-envs 100`` is 100 starts), greedy over the
   policy's *fixed* candidate set (``predict(deterministic=True)``), written to
-  ``final_evaluation.json``. Loading the model reseeds the copies with the run's
-  training seed (copy ``c``: ``<training seed> + c``), whatever ``--seed`` says;
-  this is kept so that committed evaluations repeat (:func:`evaluate_episodes`).
+  ``final_evaluation.json``; copy ``c`` starts from ``seed + c``.
 - ``authors``: as the authors' walker code tests, one env copy seeded once with
   ``seed`` (one walker start per run), 10 episodes by default, greedy over a
   *fresh* candidate set at every step (no epsilon), torch's generator seeded
@@ -199,11 +197,11 @@ def evaluate_episodes(
     """Play the greedy test episodes of a run under ``protocol``.
 
     Loading a model with an env reseeds that env with the run's training seed (SB3's
-    ``_setup_model`` calls ``set_random_seed(model.seed)``, which calls ``env.seed``), so under
-    ``starts`` the copies are reset with ``<training seed> + c``, not ``seed + c``, as they
-    always were (kept so that committed evaluations repeat). ``authors`` seeds its copy with
-    ``seed`` after loading. The base seed the copies were really reset with is returned as
-    ``env_seed``.
+    ``_setup_model`` calls ``set_random_seed(model.seed)``, which calls ``env.seed``), so the
+    copies are seeded again with ``seed`` after the load: copy ``c`` starts from ``seed + c``.
+    (Before this was done, up to commit ``64864dc``, ``starts`` played ``<training seed> + c``,
+    which on the walkers made copy 0 the training run's own start; ``env_seed`` in the
+    files says which.) The base seed the copies were reset with is returned as ``env_seed``.
 
     :param sample_seed: ``authors`` only: the seed of torch's global generator, which draws the
         fresh candidate sets (default ``seed``); as under ``starts``, loading the model has already
@@ -222,11 +220,8 @@ def evaluate_episodes(
     env = make_env(config["algo"], config["env"], config["hyperparams"], n_envs, seed)
     try:
         loaded = load_model(run_dir, config, env, checkpoint, device, model)
-        if fresh:
-            env.seed(seed)  # undo the load's reseeding: the start is --seed's
-            env_seed = seed
-        else:
-            env_seed = seed if loaded.seed is None else int(loaded.seed)
+        env.seed(seed)  # undo the load's reseeding: the starts are --seed's
+        env_seed = seed
         candidates = _has_candidates(loaded)
         if fresh and candidates:
             import torch
