@@ -83,7 +83,7 @@ model = MQF.load(run / f"{env_id}.zip", device="cpu")
 walker = env_id.startswith("MultiWalker")
 limit, extra, episodes = (500, 0, 5) if walker else (50, 300, 20)
 env = make_vec_env(env_id, layout="agents", seed=10_000, env_kwargs=dict(max_cycles=limit + extra))
-n_agents, gamma, weight = model.n_agents, model.gamma, model.team_reward_weight
+n_agents, gamma, weight = model.n_agents, model.gamma, 1.0  # MQF learns the plain sum of rewards
 model.policy.set_training_mode(False)
 g0, g_t, q_t, agent_sum, gain = [], [], [], [], []
 for _ in range(episodes):
