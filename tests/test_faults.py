@@ -380,3 +380,120 @@ def test_a_budget_inside_the_warm_up_is_refused(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "learning_starts=300 is not below the budget n_timesteps=300" in err[0]
     assert not any(tmp_path.iterdir())
+
+
+# -- 8. values that would train on NaN, or train the wrong way ----------------------------------
+
+
+@pytest.mark.parametrize("value", ["inf", "nan", "-inf"])
+def test_non_finite_settings_are_refused_before_any_folder(value, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    _fails(
+        [*TRAIN, "-n", "100", "--hyperparams", *TINY, f"learning_rate:{value}"],
+        capsys,
+        "learning_rate=",
+        "finite",
+    )
+    assert not Path("logs").exists()
+
+
+@pytest.mark.parametrize("value", ["-1", "0"])
+def test_a_gradient_norm_limit_that_is_not_positive_is_refused(value, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    _fails(
+        [*TRAIN, "-n", "100", "--hyperparams", *TINY, f"max_grad_norm:{value}"],
+        capsys,
+        f"max_grad_norm={value}",
+    )
+
+
+def test_the_api_refuses_the_same_values():
+    from sb3_mqf import MADDPG, QF
+
+    for kwargs, name in [
+        (dict(learning_rate=float("inf")), "learning_rate"),
+        (dict(learning_rate=-1e-3), "learning_rate"),
+        (dict(max_grad_norm=-1.0), "max_grad_norm"),
+    ]:
+        with pytest.raises(ValueError, match=name):
+            QF("MlpQFunctional", "Pendulum-v1", **kwargs)
+    with pytest.raises(ValueError, match="critic_learning_rate"):
+        MADDPG("MlpPolicy", ENV, critic_learning_rate=float("nan"))
+
+
+class _NaNReward:
+    """A Pendulum whose reward turns NaN after a few steps."""
+
+    def __new__(cls, after: int = 60):
+        import gymnasium as gym
+
+        class NaNReward(gym.Wrapper):
+            steps = 0
+
+            def step(self, action):
+                obs, reward, term, trunc, info = self.env.step(action)
+                self.steps += 1
+                return obs, (float("nan") if self.steps > after else reward), term, trunc, info
+
+        return NaNReward(gym.make("Pendulum-v1"))
+
+
+def test_single_agent_qf_stops_at_a_non_finite_loss():
+    from sb3_mqf import QF
+
+    model = QF(
+        "MlpQFunctional", _NaNReward(), learning_starts=20, batch_size=8, policy_kwargs=dict(net_arch=[8])
+    )
+    with pytest.raises(FloatingPointError, match=r"QF: the loss is nan at update \d+"):
+        model.learn(400)
+
+
+def test_a_run_whose_loss_turns_non_finite_is_marked_failed_in_one_line(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    err = _fails(
+        [*TRAIN, "-n", "300", "--save-freq", "100", "--hyperparams", *TINY, "learning_rate:1.0e+30"],
+        capsys,
+        "the loss is",
+        "marked failed",
+    )
+    assert str(RUN) in err
+    assert _config(RUN)["status"] == "failed"
+
+
+def test_repeated_seeds_are_refused_and_report_counts_a_seed_once(interrupted, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    _fails(
+        [*TRAIN, "-n", "100", "--seeds", "0", "1", "0", "--hyperparams", *TINY], capsys, "--seeds repeats 0"
+    )
+    assert not Path("logs").exists()
+    # two complete runs of one seed (a copy of one run): the report counts it once and names the other
+    src = interrupted[0]
+    for name in ("a", "b"):
+        shutil.copytree(src, Path("runs") / name)
+        config = _config(Path("runs") / name)
+        config["status"] = "complete"
+        (Path("runs") / name / "config.yml").write_text(yaml.safe_dump(config))
+    capsys.readouterr()
+    assert main(["report", "-f", "runs"]) == 0
+    out, err = capsys.readouterr()
+    assert "(n=1)" in out and "(n=2)" not in out
+    assert "leaving out 1 run(s) of a seed counted already" in err and str(Path("runs") / "a") in err
+
+
+def test_a_value_too_big_to_compute_is_refused_at_once(tmp_path, monkeypatch, capsys):
+    import time
+
+    monkeypatch.chdir(tmp_path)
+    started = time.monotonic()
+    _fails(
+        [*TRAIN, "-n", "100", "--hyperparams", *TINY, "gamma:9**9**9"], capsys, "gamma:9**9**9", "exponent"
+    )
+    assert time.monotonic() - started < 5
+
+
+def test_a_failed_run_is_not_resumed(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    _fails([*TRAIN, "-n", "300", "--hyperparams", *TINY, "learning_rate:1.0e+30"], capsys, "marked failed")
+    before = (RUN / "config.yml").read_text()
+    _fails(["train", "--resume", str(RUN)], capsys, "failed", "start a new run")
+    assert (RUN / "config.yml").read_text() == before

@@ -3,6 +3,7 @@ a separate critic learning rate for SB3 actor-critics, and the counting conventi
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Sequence
 from typing import Any
@@ -154,6 +155,40 @@ class CriticLearningRate:
 
 
 # -- settings that would train on nonsense -------------------------------------------
+
+
+def check_max_grad_norm(max_grad_norm: float | None) -> None:
+    """Refuse a gradient-norm limit that is not a finite number > 0 (``None``: no clipping).
+
+    torch's ``clip_grad_norm_`` with a negative limit flips every gradient: gradient ascent.
+    """
+    if max_grad_norm is not None and not (
+        isinstance(max_grad_norm, (int, float))
+        and not isinstance(max_grad_norm, bool)
+        and 0 < max_grad_norm < math.inf
+    ):
+        raise ValueError(
+            f"max_grad_norm={max_grad_norm!r} is out of range: expected None or a finite number > 0"
+        )
+
+
+def check_learning_rate(learning_rate: Any, name: str = "learning_rate") -> None:
+    """Refuse a constant learning rate that is not a finite number > 0 (schedules are callables)."""
+    if isinstance(learning_rate, (int, float)) and not (0 < learning_rate < math.inf):
+        raise ValueError(f"{name}={learning_rate!r} is out of range: expected a finite number > 0")
+
+
+def check_finite_loss(algorithm: Any, value: float, what: str = "loss") -> None:
+    """Stop training at a non-finite loss: every further step would spread NaN through the weights.
+
+    :raises FloatingPointError: naming the algorithm, the loss, the update and the likely causes
+    """
+    if not math.isfinite(value):
+        raise FloatingPointError(
+            f"{type(algorithm).__name__}: the {what} is {value} at update {algorithm._n_updates} "
+            f"({algorithm.num_timesteps} timesteps): the learning rate is too high or rewards / "
+            "observations hold NaN or inf; the weights can no longer be trusted"
+        )
 
 
 def check_off_policy_args(

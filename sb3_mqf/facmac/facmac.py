@@ -34,6 +34,7 @@ from torch.nn import functional as F
 
 from sb3_mqf.common.buffers import JointReplayBufferSamples
 from sb3_mqf.common.torch_layers import clip_grad_norm_per_member
+from sb3_mqf.common.utils import check_finite_loss
 from sb3_mqf.facmac.policies import FACMACPolicy
 from sb3_mqf.maddpg.maddpg import MADDPG
 
@@ -216,5 +217,7 @@ class FACMAC(MADDPG):
             ):
                 polyak_update(online.parameters(), target.parameters(), self.tau)
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        check_finite_loss(self, float(np.mean(critic_losses)), "critic loss")
+        check_finite_loss(self, float(np.mean(actor_losses)), "actor loss")
         self.logger.record("train/critic_loss", float(np.mean(critic_losses)))
         self.logger.record("train/actor_loss", float(np.mean(actor_losses)))

@@ -42,6 +42,9 @@ from sb3_mqf.common.utils import (
     BudgetChecks,
     CriticLearningRate,
     check_action_space,
+    check_finite_loss,
+    check_learning_rate,
+    check_max_grad_norm,
     check_noise,
     check_off_policy_args,
     make_action_noise,
@@ -133,6 +136,10 @@ class MADDPG(BudgetChecks, CriticLearningRate, OffPolicyAlgorithm):
         if reward not in REWARDS:
             raise ValueError(f"unknown reward {reward!r}; valid rewards: {list(REWARDS)}")
         check_off_policy_args(buffer_size, learning_starts, batch_size, tau, gamma, gradient_steps)
+        check_learning_rate(learning_rate)
+        if critic_learning_rate is not None:
+            check_learning_rate(critic_learning_rate, "critic_learning_rate")
+        check_max_grad_norm(max_grad_norm)
         env = resolve_env(env, self.layout, algo, seed)
         n_agents = None
         if env is not None:
@@ -268,6 +275,9 @@ class MADDPG(BudgetChecks, CriticLearningRate, OffPolicyAlgorithm):
             polyak_update(policy.actor.parameters(), policy.actor_target.parameters(), self.tau)
             actor_losses.append(actor_loss.item() / self.n_agents)
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        check_finite_loss(self, float(np.mean(critic_losses)), "critic loss")
+        if actor_losses:
+            check_finite_loss(self, float(np.mean(actor_losses)), "actor loss")
         self.logger.record("train/critic_loss", float(np.mean(critic_losses)))
         if actor_losses:
             self.logger.record("train/actor_loss", float(np.mean(actor_losses)))

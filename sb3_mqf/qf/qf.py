@@ -30,7 +30,14 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedul
 from stable_baselines3.common.utils import LinearSchedule, polyak_update
 from torch.nn import functional as F
 
-from sb3_mqf.common.utils import BudgetChecks, check_action_space, check_off_policy_args
+from sb3_mqf.common.utils import (
+    BudgetChecks,
+    check_action_space,
+    check_finite_loss,
+    check_learning_rate,
+    check_max_grad_norm,
+    check_off_policy_args,
+)
 from sb3_mqf.qf.policies import MlpQFunctional, QFunctionalPolicy
 
 SelfQF = TypeVar("SelfQF", bound="QF")
@@ -154,6 +161,8 @@ class QF(BudgetChecks, OffPolicyAlgorithm):
         if loss not in LOSSES:
             raise ValueError(f"Unknown loss {loss!r}: valid losses are {', '.join(LOSSES)}")
         check_off_policy_args(buffer_size, learning_starts, batch_size, tau, gamma, gradient_steps)
+        check_learning_rate(learning_rate)
+        check_max_grad_norm(max_grad_norm)
         for name, value in (
             ("exploration_initial_eps", exploration_initial_eps),
             ("exploration_final_eps", exploration_final_eps),
@@ -314,7 +323,9 @@ class QF(BudgetChecks, OffPolicyAlgorithm):
             q_means[step] = predictions.detach().mean()
         self._n_updates += gradient_steps
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
-        self.logger.record("train/loss", losses.mean().item())
+        mean_loss = losses.mean().item()
+        check_finite_loss(self, mean_loss)
+        self.logger.record("train/loss", mean_loss)
         self.logger.record("train/q_mean", q_means.mean().item())
 
     def _sample_replay(self, batch_size: int) -> Any:

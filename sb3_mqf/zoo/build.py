@@ -10,6 +10,7 @@ one line naming the values that decide the memory used.
 
 from __future__ import annotations
 
+import math
 import re
 import warnings
 from pathlib import Path
@@ -85,9 +86,23 @@ def prepare(
             raise ZooError(f"-n/--n-timesteps must be positive, got {n_timesteps}")
         merged["n_timesteps"] = int(n_timesteps)
     validate_keys(merged, cls, env_id, path, sources)
+    check_finite_values(merged, env_id, path, sources)
     check_counts(merged, env_id, path, sources)
     cut_budget(merged, cls, entry, set(overrides))
     return merged, path
+
+
+def check_finite_values(
+    hyperparams: dict[str, Any], env_id: str, path: str | Path, sources: dict[str, str] | None = None
+) -> None:
+    """Refuse NaN and infinite settings: trained on, they turn every weight into NaN.
+
+    :raises ZooError: naming the key, the value and where it was set
+    """
+    for key, value in hyperparams.items():
+        if isinstance(value, float) and not math.isfinite(value):
+            where = (sources or {}).get(key, path)
+            raise ZooError(f"{where}: entry {env_id!r}: {key}={value!r} is not finite; give a finite number")
 
 
 def check_counts(

@@ -12,11 +12,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["DamagedFileError", "ZooError"]
+__all__ = ["DamagedFileError", "RunFailedError", "ZooError"]
 
 
 class ZooError(Exception):
     """A user error of the experiment pipeline; the message is one line meant for the user."""
+
+
+class RunFailedError(ZooError):
+    """A run that stopped because training went wrong (a non-finite loss); its folder, marked
+    ``status: failed``, is kept as the record of what happened."""
 
 
 class DamagedFileError(ZooError):

@@ -24,7 +24,7 @@ from typing import Any
 from sb3_mqf.zoo.algos import get_algo, method_label
 from sb3_mqf.zoo.build import apply_schedules, build_model, make_envs, memory_error
 from sb3_mqf.zoo.checkpoints import discard_replay_buffers, load_for_resume, save_checkpoint
-from sb3_mqf.zoo.errors import ZooError
+from sb3_mqf.zoo.errors import RunFailedError, ZooError
 from sb3_mqf.zoo.hyperparams import schedule_lengths, to_sb3_timesteps
 from sb3_mqf.zoo.locks import RunLock
 from sb3_mqf.zoo.run_folder import (
@@ -172,7 +172,8 @@ def run_job(job: TrainJob, resume: bool = False) -> int:
     Holds the run's lock throughout. Ctrl-C (``KeyboardInterrupt``) saves the
     model, a checkpoint and the replay buffer before returning, so ``--resume``
     can continue from there. A new run that fails with a :class:`ZooError`
-    before its first checkpoint removes its folder.
+    before its first checkpoint removes its folder, except one whose loss turned
+    non-finite (:class:`RunFailedError`): that folder stays, marked ``status: failed``.
 
     :raises ZooError: the run is locked by another process, a damaged checkpoint, out of memory, ...
     """
@@ -180,8 +181,8 @@ def run_job(job: TrainJob, resume: bool = False) -> int:
     try:
         with RunLock(run_dir):
             return _run_locked(job, resume)
-    except ZooError:
-        if not resume and not (run_dir / CHECKPOINT).exists():
+    except ZooError as exc:
+        if not resume and not (run_dir / CHECKPOINT).exists() and not isinstance(exc, RunFailedError):
             shutil.rmtree(run_dir, ignore_errors=True)
         raise
 
@@ -284,6 +285,13 @@ def _train(job: TrainJob, resume: bool, model: Any, venv: Any, eval_env: Any) ->
             file=sys.stderr,
         )
         return INTERRUPTED
+    except FloatingPointError as exc:  # a non-finite loss: the weights are lost, say so and stop
+        _add_training_time(config, started)
+        config["status"] = "failed"
+        write_config(run_dir, config)
+        raise RunFailedError(
+            f"{run_dir}: {exc}; the run is marked failed (lower learning_rate or check the env)"
+        ) from None
     except (RuntimeError, MemoryError) as exc:
         error = memory_error(exc, job.hyperparams, "training")
         if error is None:

@@ -37,7 +37,7 @@ from sb3_mqf.zoo.algos import ALGOS
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.paper import METHODS, METRIC_NAMES, PAPER, TABLES, method_order
 from sb3_mqf.zoo.random_policy import cached_random_scores
-from sb3_mqf.zoo.runs import Run, check_one_budget, find_runs, split_unfinished
+from sb3_mqf.zoo.runs import Run, check_one_budget, find_runs, one_run_per_seed, split_unfinished
 from sb3_mqf.zoo.stats import (
     bootstrap_ci,
     clipped_interval,
@@ -369,6 +369,7 @@ def render_report(
     runs = split_unfinished(runs, include_unfinished, "report")
     if not runs:
         raise ZooError(f"no finished runs under {log_folder} (--include-unfinished counts the others)")
+    runs = one_run_per_seed(runs, "report")
     check_one_budget(runs)
     marked = {run.label for run in runs if not run.complete}
     values = cell_values(runs)

@@ -42,6 +42,7 @@ __all__ = [
     "find_runs",
     "latest_run_of_each_seed",
     "numbered_runs",
+    "one_run_per_seed",
     "run_status",
     "split_unfinished",
 ]
@@ -237,6 +238,29 @@ def split_unfinished(runs: Sequence[Run], include: bool, command: str) -> list[R
                 file=sys.stderr,
             )
     return list(runs) if include else [run for run in runs if run.complete]
+
+
+def one_run_per_seed(runs: Sequence[Run], command: str) -> list[Run]:
+    """The runs with one run per method, env and seed: a repeated seed counts once (its last run by path).
+
+    Two runs of one seed are one sample, not two: counted twice they shrink intervals. Prints
+    one line to stderr naming each run left out.
+    """
+    kept: dict[tuple[str, str, Any], Run] = {}
+    dropped = []
+    for run in runs:
+        key = (run.label, run.env, run.config.get("seed"))
+        if key in kept:
+            dropped.append(kept[key])
+        kept[key] = run
+    if dropped:
+        names = ", ".join(str(run.path) for run in dropped)
+        print(
+            f"sb3-mqf {command}: leaving out {len(dropped)} run(s) of a seed counted already: {names}",
+            file=sys.stderr,
+        )
+    keep = {id(run) for run in kept.values()}
+    return [run for run in runs if id(run) in keep]
 
 
 def find_runs(log_folder: str | Path, env_id: str | None = None) -> list[Run]:

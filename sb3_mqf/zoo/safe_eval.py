@@ -29,7 +29,11 @@ NAMES: dict[str, Any] = {
     "list": list,
     "tuple": tuple,
     "inf": math.inf,
+    "nan": math.nan,
 }
+
+#: The largest exponent of a power: ``10**12`` is a count, ``9**9**9`` would compute for hours.
+MAX_EXPONENT = 1000
 
 _ALLOWED_NODES = (
     ast.Expression, ast.Constant, ast.List, ast.Tuple, ast.Dict, ast.Call, ast.keyword,
@@ -47,7 +51,16 @@ def _is_number(node: ast.AST) -> bool:
         return _is_number(node.operand)
     if isinstance(node, ast.BinOp):
         return _is_number(node.left) and _is_number(node.right)
-    return isinstance(node, ast.Name) and node.id == "inf"
+    return isinstance(node, ast.Name) and node.id in ("inf", "nan")
+
+
+def _check_power(node: ast.BinOp) -> None:
+    """A power's exponent is a number literal of at most :data:`MAX_EXPONENT`, its base no power."""
+    exponent = node.right.operand if isinstance(node.right, ast.UnaryOp) else node.right
+    if not (isinstance(exponent, ast.Constant) and abs(exponent.value) <= MAX_EXPONENT):
+        raise ValueError(f"a power's exponent must be a number of at most {MAX_EXPONENT}, such as 10**12")
+    if any(isinstance(n, ast.BinOp) and isinstance(n.op, ast.Pow) for n in ast.walk(node.left)):
+        raise ValueError("a power of a power is not allowed (its size has no bound)")
 
 
 def _check_attribute(node: ast.Attribute) -> None:
@@ -86,6 +99,8 @@ def _check(node: ast.AST) -> None:
         raise ValueError("unary +/- applies to numbers only")
     elif isinstance(node, ast.BinOp) and not (_is_number(node.left) and _is_number(node.right)):
         raise ValueError("arithmetic applies to numbers only")
+    elif isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow):
+        _check_power(node)
     elif isinstance(node, ast.Attribute):
         _check_attribute(node)
 

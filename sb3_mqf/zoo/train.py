@@ -101,6 +101,12 @@ def train(args: Any) -> int:
     if args.resume is not None:
         return resume_run(args, command)
     seeds = list(args.seeds) if args.seeds else [args.seed]
+    repeated = sorted({s for s in seeds if s >= 0 and seeds.count(s) > 1})
+    if repeated:
+        raise ZooError(
+            f"--seeds repeats {', '.join(map(str, repeated))}: runs of one seed are the same run; "
+            "give each seed once"
+        )
     seeds = [s if s >= 0 else random.SystemRandom().randrange(2**31 - EVAL_SEED_OFFSET) for s in seeds]
     hyperparams, path = prepare(
         args.algo, args.env, args.hyperparams, args.conf_file, args.n_timesteps, args.env_kwargs
@@ -158,6 +164,11 @@ def resume_run(args: Any, command: str) -> int:
     jobs = []
     for run_dir in run_dirs:
         config = load_config(run_dir)
+        if config.get("status") == "failed":
+            raise ZooError(
+                f"--resume: {run_dir} failed (its loss turned non-finite): its weights cannot be trusted; "
+                "start a new run"
+            )
         if not resume_candidates(run_dir):
             raise ZooError(f"--resume: {run_dir} has no {CHECKPOINT} to continue from")
         hyperparams = dict(config["hyperparams"])
