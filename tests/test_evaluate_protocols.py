@@ -262,3 +262,21 @@ def test_report_reads_the_default_file_old_or_new(run, capsys):
     }
     (run / "final_evaluation.json").write_text(json.dumps(old, indent=2))
     assert per_seed_row() == row
+
+
+def test_report_reads_the_authors_protocol_when_asked_and_names_runs_without_it(run, tmp_path, capsys):
+    from sb3_mqf.zoo.cli import main as cli
+
+    folder = tmp_path / "two"
+    shutil.copytree(run, folder / "with")
+    shutil.copytree(run, folder / "without")
+    for name in ("with", "without"):
+        for old in (folder / name).glob("final_evaluation*.json"):
+            old.unlink()
+    assert cli(["evaluate", str(folder / "with"), "--protocol", "authors", "-n", "2", "--seed", "5"]) == 0
+    authors = read_final_evaluation(folder / "with", "final_evaluation_authors.json")
+    capsys.readouterr()
+    assert cli(["report", "-f", str(folder), "--protocol", "authors", "--per-seed"]) == 0
+    out, err = capsys.readouterr()
+    assert "protocol authors" in out and f"{authors['metrics']['reward']['mean']:.2f}" in out
+    assert "leaving out 1 run(s) without a 'authors' final evaluation" in err and "without" in err

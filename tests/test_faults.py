@@ -497,3 +497,31 @@ def test_a_failed_run_is_not_resumed(tmp_path, monkeypatch, capsys):
     before = (RUN / "config.yml").read_text()
     _fails(["train", "--resume", str(RUN)], capsys, "failed", "start a new run")
     assert (RUN / "config.yml").read_text() == before
+
+
+@pytest.mark.parametrize(
+    ("override", "fragments"),
+    [
+        ("device:cpu", ["key 'device' is set by the pipeline", "--device"]),
+        ("verbose:2", ["key 'verbose' is set by the pipeline", "--verbose"]),
+        ("mixer_kwargs:5", ["mixer_kwargs=5 must be a dict"]),
+    ],
+)
+def test_keys_the_pipeline_sets_and_kwargs_that_are_no_dict_are_one_line(
+    override, fragments, tmp_path, monkeypatch, capsys
+):
+    monkeypatch.chdir(tmp_path)
+    err = _fails([*TRAIN, "-n", "100", "--hyperparams", *TINY, override], capsys, *fragments)
+    assert "multiple values" not in err and "not iterable" not in err
+    assert not Path("logs").exists()
+
+
+def test_resume_of_a_complete_run_says_nothing_to_do_and_nothing_else(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main([*TRAIN, "-n", "100", "--hyperparams", *TINY]) == 0
+    before = (RUN / "config.yml").read_text()
+    capsys.readouterr()
+    assert main(["train", "--resume", str(RUN)]) == 0
+    out, err = capsys.readouterr()
+    assert f"{RUN}: complete at 100 env steps, nothing to do" in out and err == ""
+    assert (RUN / "config.yml").read_text() == before

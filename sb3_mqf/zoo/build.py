@@ -95,14 +95,17 @@ def prepare(
 def check_finite_values(
     hyperparams: dict[str, Any], env_id: str, path: str | Path, sources: dict[str, str] | None = None
 ) -> None:
-    """Refuse NaN and infinite settings: trained on, they turn every weight into NaN.
+    """Refuse NaN and infinite settings (trained on, they turn every weight into NaN) and
+    ``*_kwargs`` values that are not dicts.
 
     :raises ZooError: naming the key, the value and where it was set
     """
     for key, value in hyperparams.items():
+        where = (sources or {}).get(key, path)
         if isinstance(value, float) and not math.isfinite(value):
-            where = (sources or {}).get(key, path)
             raise ZooError(f"{where}: entry {env_id!r}: {key}={value!r} is not finite; give a finite number")
+        if key.endswith("_kwargs") and key != "policy_kwargs" and not isinstance(value, (dict, type(None))):
+            raise ZooError(f"{where}: entry {env_id!r}: {key}={value!r} must be a dict, e.g. {key}:dict(...)")
 
 
 def check_counts(

@@ -248,6 +248,14 @@ def _add_report(sub: Any) -> None:
     p.add_argument(
         "--per-seed", action="store_true", help="also each run's final values, one row per method and seed"
     )
+    p.add_argument(
+        "--protocol",
+        choices=("starts", "authors"),
+        default="starts",
+        help="which final evaluation a run's value is: final_evaluation.json (starts, the default) or "
+        "final_evaluation_authors.json (evaluate --protocol authors: one start, fresh candidates); "
+        "runs without that file are left out and named",
+    )
     p.add_argument("-o", "--output", default=None, help="Markdown file (default: print)")
     _add_include_unfinished(p)
     p.set_defaults(func=report_command)

@@ -65,7 +65,9 @@ DEFAULT_ENTRY = "default"
 TIMESTEP_KEYS = ("n_timesteps", "learning_starts", "buffer_size", "eval_freq", "save_freq")
 
 #: Constructor arguments the pipeline sets itself and a YAML may not.
-_RESERVED = {"self", "policy", "env", "_init_setup_model", "action_noise", "seed", "tensorboard_log"}
+_RESERVED = {
+    "self", "policy", "env", "_init_setup_model", "action_noise", "seed", "tensorboard_log", "device", "verbose",
+}  # fmt: skip
 
 #: Keys whose ``lin_<value>`` strings become linear schedules.
 SCHEDULE_KEYS = ("learning_rate",)
@@ -225,7 +227,7 @@ def validate_keys(
         if key in _RESERVED and key not in ZOO_KEYS:
             raise ZooError(
                 f"{sources.get(key, path)}: entry {env_id!r}: key {key!r} is set by the pipeline "
-                "(use noise_type/noise_std, --seed, -tb)"
+                "(use noise_type/noise_std, --seed, -tb, --device, --verbose)"
             )
         if key not in allowed:
             raise ZooError(

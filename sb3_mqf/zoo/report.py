@@ -25,7 +25,9 @@ method and seed.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import sys
 from collections import defaultdict
 from collections.abc import Callable
 from pathlib import Path
@@ -361,11 +363,16 @@ def render_report(
     statistics: bool = False,
     per_seed: bool = False,
     include_unfinished: bool = False,
+    protocol: str = "starts",
 ) -> str:
     """The report's Markdown for the runs under ``log_folder`` (``sb3-mqf report``'s options as keywords)."""
     runs = find_runs(log_folder)
     if not runs:
         raise ZooError(f"no runs under {log_folder}")
+    if protocol != "starts":
+        runs = with_protocol(runs, protocol)
+        if not runs:
+            raise ZooError(f"no run under {log_folder} has a final evaluation of protocol {protocol!r}")
     runs = split_unfinished(runs, include_unfinished, "report")
     if not runs:
         raise ZooError(f"no finished runs under {log_folder} (--include-unfinished counts the others)")
@@ -382,8 +389,9 @@ def render_report(
         tables = [t for t in tables if any(env in envs for env, _, _ in TABLES[t][1])]
         if not tables:
             raise ZooError(f"--env {' '.join(envs)}: no column in table {table}")
+    how = "" if protocol == "starts" else f" (protocol {protocol}: final_evaluation_{protocol}.json)"
     intro = (
-        "Final greedy evaluation: mean ± 95% CI (Student's t over seeds; rates clipped to [0, 1] as [low, high]), n = seeds"
+        f"Final greedy evaluation{how}: mean ± 95% CI (Student's t over seeds; rates clipped to [0, 1] as [low, high]), n = seeds"
         + ("; after 'vs': the paper (mean ± 95% CI over its runs)." if paper else ".")
     )
     if marked:
@@ -397,6 +405,23 @@ def render_report(
     return intro + "\n\n" + "\n\n".join(sections) + "\n"
 
 
+def with_protocol(runs: list[Run], protocol: str) -> list[Run]:
+    """The runs whose final value is their ``protocol`` evaluation; those without one are left out
+    (a training-time evaluation would mix protocols), named in one line on stderr."""
+    kept, missing = [], []
+    for run in runs:
+        run = dataclasses.replace(run, protocol=protocol)
+        (kept if run.final_evaluation is not None else missing).append(run)
+    if missing:
+        names = ", ".join(str(run.path) for run in missing)
+        print(
+            f"sb3-mqf report: leaving out {len(missing)} run(s) without a {protocol!r} final evaluation "
+            f"(sb3-mqf evaluate RUN --protocol {protocol}): {names}",
+            file=sys.stderr,
+        )
+    return kept
+
+
 def report_command(args: Any) -> int:
     """Run ``sb3-mqf report`` from parsed arguments."""
     text = render_report(
@@ -407,6 +432,7 @@ def report_command(args: Any) -> int:
         statistics=args.statistics,
         per_seed=args.per_seed,
         include_unfinished=args.include_unfinished,
+        protocol=getattr(args, "protocol", "starts"),
     )
     if args.output:
         Path(args.output).write_text(text)

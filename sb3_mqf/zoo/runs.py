@@ -28,7 +28,9 @@ from sb3_mqf.zoo.locks import lock_holder
 from sb3_mqf.zoo.run_folder import (
     CONFIG,
     env_folder_name,
+    evaluation_file,
     load_config,
+    model_file,
     read_curve,
     read_evaluations,
     read_final_evaluation,
@@ -136,6 +138,8 @@ class Run:
 
     path: Path
     config: dict[str, Any]
+    #: the final evaluation :meth:`final` reads: ``evaluate``'s protocol that wrote it
+    protocol: str = "starts"
 
     @property
     def label(self) -> str:
@@ -170,8 +174,11 @@ class Run:
 
     @cached_property
     def final_evaluation(self) -> dict[str, Any] | None:
-        """``final_evaluation.json``, read once per run (``None`` when ``evaluate`` wrote none)."""
-        return read_final_evaluation(self.path)
+        """``final_evaluation.json`` (``final_evaluation_<protocol>.json`` under another
+        :attr:`protocol`), read once per run; ``None`` when ``evaluate`` wrote none."""
+        return read_final_evaluation(
+            self.path, evaluation_file(model_file(self.env), self.env, self.protocol)
+        )
 
     def final(self, metric: str) -> float | None:
         """The run's final value of ``metric``: ``final_evaluation.json`` if ``evaluate`` wrote one,

@@ -169,6 +169,10 @@ def resume_run(args: Any, command: str) -> int:
                 f"--resume: {run_dir} failed (its loss turned non-finite): its weights cannot be trusted; "
                 "start a new run"
             )
+        budget = int(config["timesteps"]["env_steps"]["n_timesteps"])
+        if config.get("status") == "complete" and args.n_timesteps in (None, budget):
+            print(f"{run_dir}: complete at {budget} env steps, nothing to do")  # nothing to load either
+            continue
         if not resume_candidates(run_dir):
             raise ZooError(f"--resume: {run_dir} has no {CHECKPOINT} to continue from")
         hyperparams = dict(config["hyperparams"])
@@ -195,4 +199,4 @@ def resume_run(args: Any, command: str) -> int:
                 tensorboard_log=config.get("tensorboard_log"),
             )
         )
-    return _run_all(jobs, args.n_jobs, resume=True)
+    return _run_all(jobs, args.n_jobs, resume=True) if jobs else 0
