@@ -525,3 +525,46 @@ def test_resume_of_a_complete_run_says_nothing_to_do_and_nothing_else(tmp_path, 
     out, err = capsys.readouterr()
     assert f"{RUN}: complete at 100 env steps, nothing to do" in out and err == ""
     assert (RUN / "config.yml").read_text() == before
+
+
+@pytest.mark.parametrize(
+    ("argv", "fragments"),
+    [
+        (["--device", "foo"], ["--device 'foo' is not a torch device"]),
+        (["--hyperparams", "policy_kwargs:dict(net_arch=[-1])"], ["net_arch=[-1]", "integer >= 1"]),
+        (["--hyperparams", "policy_kwargs:dict(net_arch=[0])"], ["net_arch=[0]", "integer >= 1"]),
+    ],
+)
+def test_devices_and_layer_sizes_that_cannot_be_are_refused_before_any_folder(
+    argv, fragments, tmp_path, monkeypatch, capsys
+):
+    monkeypatch.chdir(tmp_path)
+    hyperparams = (
+        ["--hyperparams", *TINY] if "--hyperparams" not in argv else ["--hyperparams", *TINY, argv[1]]
+    )
+    extra = argv if "--hyperparams" not in argv else []
+    _fails([*TRAIN, "-n", "100", *hyperparams, *extra], capsys, *fragments)
+    assert not Path("logs").exists()
+
+
+@pytest.mark.skipif(__import__("torch").cuda.is_available(), reason="needs a machine without CUDA")
+def test_cuda_without_a_gpu_is_refused(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    _fails([*TRAIN, "-n", "100", "--device", "cuda", "--hyperparams", *TINY], capsys, "no CUDA GPU")
+
+
+def test_evaluate_refuses_a_negative_seed_and_zero_fps(run, capsys):
+    _fails(["evaluate", str(RUN), "--seed", "-5"], capsys, "--seed must be >= 0", "-5")
+    _fails(["evaluate", str(RUN), "--gif", "x.gif", "--fps", "0"], capsys, "--fps must be >= 1")
+    assert not Path("x.gif").exists() and not (RUN / "final_evaluation.json").exists()
+
+
+def test_predict_refuses_a_nan_observation():
+    from sb3_mqf import QF
+
+    model = QF("MlpQFunctional", "Pendulum-v1", policy_kwargs=dict(net_arch=[8]))
+    obs = np.zeros((2, 3), np.float32)
+    model.predict(obs, deterministic=True)
+    obs[1, 0] = np.nan
+    with pytest.raises(ValueError, match=r"NaN or inf \(rows \[1\]\)"):
+        model.predict(obs, deterministic=True)

@@ -36,6 +36,8 @@ class BatchedMlp(nn.Module):
         n_members: int = 1,
     ):
         super().__init__()
+        if not all(isinstance(size, int) and not isinstance(size, bool) and size >= 1 for size in net_arch):
+            raise ValueError(f"net_arch={list(net_arch)!r}: every hidden layer size must be an integer >= 1")
         dims = [in_dim, *net_arch, out_dim]
         self.n_members = n_members
         self.weights = nn.ParameterList()

@@ -367,7 +367,16 @@ class QF(BudgetChecks, OffPolicyAlgorithm):
         deterministic: bool = False,
     ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
         """Greedy action over the sampled set; with ``deterministic=False`` each row is replaced
-        by a uniformly random action with probability ``exploration_rate`` (epsilon-greedy)."""
+        by a uniformly random action with probability ``exploration_rate`` (epsilon-greedy).
+
+        :raises ValueError: NaN or inf in the observation (the greedy action would be arbitrary)
+        """
+        if isinstance(observation, np.ndarray) and not np.isfinite(observation).all():
+            raise ValueError(
+                f"{type(self).__name__}.predict: the observation holds NaN or inf (rows "
+                f"{sorted(set(np.argwhere(~np.isfinite(observation))[:, 0].tolist()))[:10]}); "
+                "no action is defined for it"
+            )
         actions, state = self.policy.predict(observation, state, episode_start, deterministic)
         if not deterministic and self.exploration_rate > 0.0:
             assert isinstance(self.action_space, spaces.Box)

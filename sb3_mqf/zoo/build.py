@@ -221,12 +221,29 @@ def apply_schedules(model: Any, hyperparams: dict[str, Any]) -> None:
         )
 
 
+def check_device(device: str) -> None:
+    """Refuse a ``--device`` torch does not know, or a CUDA device this machine lacks (torch would
+    train on the CPU while the config says ``cuda``).
+
+    :raises ZooError: naming the device and what is available
+    """
+    import torch
+
+    try:
+        kind = torch.device(device).type if device != "auto" else "auto"
+    except (RuntimeError, ValueError):
+        raise ZooError(f"--device {device!r} is not a torch device; use auto, cpu or cuda[:N]") from None
+    if kind == "cuda" and not torch.cuda.is_available():
+        raise ZooError(f"--device {device}: this machine has no CUDA GPU torch can use; use auto or cpu")
+
+
 def check_buildable(algo: str, env_id: str, hyperparams: dict[str, Any], device: str = "auto") -> None:
     """Build the run's envs and model once and discard them: every error of :func:`build_model`, before
     anything is written.
 
-    :raises ZooError: as :func:`make_envs` and :func:`build_model`
+    :raises ZooError: as :func:`check_device`, :func:`make_envs` and :func:`build_model`
     """
+    check_device(device)
     venv, eval_env = make_envs(algo, env_id, hyperparams, seed=0)
     try:
         with warnings.catch_warnings():  # the real build warns again; say it once

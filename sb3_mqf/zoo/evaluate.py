@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from sb3_mqf.zoo.algos import get_algo
-from sb3_mqf.zoo.build import make_env
+from sb3_mqf.zoo.build import check_device, make_env
 from sb3_mqf.zoo.checkpoints import history, load_algorithm
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.run_folder import (
@@ -315,7 +315,12 @@ def evaluate_command(args: Any) -> int:
     n_episodes = default_episodes(protocol) if args.n_episodes is None else args.n_episodes
     if n_episodes < 1 or args.n_envs < 1:
         raise ZooError("--n-episodes and --n-envs must be >= 1")
+    if args.seed < 0:
+        raise ZooError(f"--seed must be >= 0 (the copies' seeds are seed + copy), got {args.seed}")
+    if args.gif and getattr(args, "fps", 20) < 1:
+        raise ZooError(f"--fps must be >= 1, got {args.fps}")
     _check_protocol(protocol, args.n_envs)
+    check_device(args.device)
     import torch
 
     # Acting on a few env copies is a batch of a few rows: extra threads only add synchronisation
