@@ -292,3 +292,13 @@ def test_cqf_takes_the_same_options():
     )
     model.learn(20)
     assert model.reward_clip == 2.0 and 0 < model.exploration_rate <= 1
+
+
+def test_config_names_the_episode_epsilon_instead_of_a_decay_length():
+    from sb3_mqf.zoo.hyperparams import schedule_lengths
+
+    entry, _ = load_entry("mqf_authors", "LandmarkCapture-5A5L-v0")
+    schedules = schedule_lengths({**entry, "n_timesteps": 50_000, "full_n_timesteps": 500_000})
+    assert schedules["exploration"] == "1 / episode^(1/5)" and "exploration_env_steps" not in schedules
+    paper, _ = load_entry("mqf", "LandmarkCapture-5A5L-v0")
+    assert schedule_lengths(paper)["exploration_env_steps"] == 50_000

@@ -334,7 +334,9 @@ def schedule_lengths(hyperparams: Mapping[str, Any]) -> dict[str, Any]:
     cut = int(hyperparams["n_timesteps"])
     full = int(hyperparams.get("full_n_timesteps", cut))
     out: dict[str, Any] = {"full_budget": full, "cut_budget": cut, "full_run_stopped_early": full > cut}
-    if "exploration_fraction" in hyperparams:
+    if hyperparams.get("exploration_episode_power") is not None:  # epsilon by episode: no length in steps
+        out["exploration"] = f"1 / episode^(1/{hyperparams['exploration_episode_power']})"
+    elif "exploration_fraction" in hyperparams:
         out["exploration_env_steps"] = round(float(hyperparams["exploration_fraction"]) * cut)
     for key in SCHEDULE_KEYS:
         if str(hyperparams.get(key, "")).startswith("lin_"):
