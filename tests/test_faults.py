@@ -109,6 +109,9 @@ def test_unfinished_runs_are_left_out_of_report_and_plot(run, capsys):
     assert _config(run)["status"] == "interrupted" and not (run / "train.lock").exists()
     done = run.with_name(f"{ENV}_2")
     shutil.copytree(run, done)
+    config = _config(done)
+    config["seed"] = 4  # another seed's run: report counts a seed once
+    (done / "config.yml").write_text(yaml.safe_dump(config))
     assert main(["train", "--resume", str(done), "--verbose", "0"]) == 0
     assert _config(done)["status"] == "complete" and _evaluated(done) == [50, 100, 150]
     # Training time adds up over the interrupted session and the resumed one.
