@@ -571,3 +571,40 @@ def test_predict_refuses_a_nan_observation():
     obs[1, 0] = np.nan
     with pytest.raises(ValueError, match=r"NaN or inf \(rows \[1\]\)"):
         model.predict(obs, deterministic=True)
+
+
+@pytest.mark.parametrize(
+    ("damage", "fragments"),
+    [
+        (
+            lambda p: p.write_text("".join(p.read_text().splitlines(keepends=True)[1:])),
+            ["0.monitor.csv", "header"],
+        ),
+        (lambda p: p.write_bytes(b"\xff\xfe\x00binary" * 10), ["0.monitor.csv"]),
+    ],
+)
+def test_a_monitor_file_resume_cannot_parse_is_refused_not_wiped(run, capsys, damage, fragments):
+    monitor = RUN / "0.monitor.csv"
+    damage(monitor)
+    before_monitor, before_config = monitor.read_bytes(), (RUN / "config.yml").read_text()
+    _fails(["train", "--resume", str(RUN)], capsys, *fragments)
+    assert monitor.read_bytes() == before_monitor and (RUN / "config.yml").read_text() == before_config
+
+
+def test_a_refused_resume_writes_nothing(run, capsys):
+    (RUN / "evaluations.npz").write_bytes(b"not an npz")
+    before = (RUN / "config.yml").read_text()
+    _fails(["train", "--resume", str(RUN)], capsys, "evaluations.npz")
+    assert (RUN / "config.yml").read_text() == before
+    assert _config(RUN)["status"] == "interrupted" and "resumed" not in _config(RUN)
+
+
+def test_a_run_folder_naming_an_untrusted_env_factory_is_not_imported(run, tmp_path, capsys):
+    marker = tmp_path / "touched"
+    config = _config(RUN)
+    config["env"] = "subprocess:run"
+    config["hyperparams"]["env_kwargs"] = {"args": ["touch", str(marker)]}
+    (RUN / "config.yml").write_text(yaml.safe_dump(config))
+    for argv in (["evaluate", str(RUN)], ["train", "--resume", str(RUN)]):
+        _fails(argv, capsys, "env factory 'subprocess:run'", "--trust-env")
+    assert not marker.exists()

@@ -118,6 +118,12 @@ def _add_train(sub: Any) -> None:
         help="continue a stopped run (model, replay buffer, step counter); without RUN_DIR the latest "
         "run of --algo on --env (of each --seeds)",
     )
+    p.add_argument(
+        "--trust-env",
+        action="store_true",
+        help="import the env factory a run folder's config.yml names even from a package other than "
+        "pettingzoo, mpe2 or sb3_mqf (importing a module runs its code)",
+    )
     p.add_argument("--save-replay-buffer", action="store_true", help="keep the replay buffer after the run")
     p.add_argument("--log-interval", type=int, default=-1, help="episodes between SB3 logs (-1: default)")
     p.add_argument("--verbose", type=int, default=1, help="0 quiet, 1 SB3 logs and evaluations")
@@ -205,6 +211,12 @@ def _add_evaluate(sub: Any) -> None:
         "--no-save", action="store_true", help="do not write final_evaluation.json (or the protocol's file)"
     )
     p.add_argument("--device", default="auto")
+    p.add_argument(
+        "--trust-env",
+        action="store_true",
+        help="import the env factory a run folder's config.yml names even from a package other than "
+        "pettingzoo, mpe2 or sb3_mqf (importing a module runs its code)",
+    )
     p.set_defaults(func=evaluate_command)
 
 

@@ -18,7 +18,17 @@ from typing import Any
 
 from sb3_mqf.zoo.errors import ZooError
 
-__all__ = ["check_env_id", "checked_factory", "is_factory_id", "load_env_factory"]
+__all__ = [
+    "TRUSTED_PACKAGES",
+    "check_env_id",
+    "check_run_env",
+    "checked_factory",
+    "is_factory_id",
+    "load_env_factory",
+]
+
+#: Packages whose env factories a run folder may name without ``--trust-env``.
+TRUSTED_PACKAGES = ("pettingzoo", "mpe2", "sb3_mqf")
 
 _EXAMPLE = "e.g. mpe2.simple_spread_v3:parallel_env"
 
@@ -26,6 +36,20 @@ _EXAMPLE = "e.g. mpe2.simple_spread_v3:parallel_env"
 def is_factory_id(env_id: str) -> bool:
     """``module:callable`` (a PettingZoo env factory), not a registered id."""
     return ":" in env_id
+
+
+def check_run_env(env_id: str, run_dir: Any, trusted: bool) -> None:
+    """A run folder is data: refuse to import an env factory its ``config.yml`` names from a package
+    outside :data:`TRUSTED_PACKAGES` (``subprocess:run`` would run a command), unless ``trusted``.
+
+    :raises ZooError: naming the factory, the folder and the flag
+    """
+    package = env_id.partition(":")[0].split(".")[0]
+    if is_factory_id(env_id) and not trusted and package not in TRUSTED_PACKAGES:
+        raise ZooError(
+            f"{run_dir}: its config.yml names the env factory {env_id!r}, and importing {package!r} runs "
+            "that package's code; pass --trust-env if you trust this run folder"
+        )
 
 
 def load_env_factory(env_id: str) -> Callable[..., Any]:

@@ -40,6 +40,7 @@ import numpy as np
 from sb3_mqf.zoo.algos import get_algo
 from sb3_mqf.zoo.build import check_device, make_env
 from sb3_mqf.zoo.checkpoints import history, load_algorithm
+from sb3_mqf.zoo.env_ids import check_run_env
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.run_folder import (
     BEST_MODEL,
@@ -327,6 +328,7 @@ def evaluate_command(args: Any) -> int:
     # (5x slower on a loaded 2-core machine).
     torch.set_num_threads(1)
     config = load_config(run_dir)
+    check_run_env(str(config.get("env", "")), run_dir, getattr(args, "trust_env", False))
     load_checkpoint, load_best = getattr(args, "load_checkpoint", None), getattr(args, "load_best", False)
     model_name = choose_model(run_dir, config, args.checkpoint, load_checkpoint, load_best)
     episodes, played = evaluate_episodes(

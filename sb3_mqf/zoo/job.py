@@ -29,6 +29,7 @@ from sb3_mqf.zoo.hyperparams import schedule_lengths, to_sb3_timesteps
 from sb3_mqf.zoo.locks import RunLock
 from sb3_mqf.zoo.run_folder import (
     CHECKPOINT,
+    check_resumable_files,
     env_folder_name,
     load_config,
     model_file,
@@ -241,6 +242,7 @@ def _train(job: TrainJob, resume: bool, model: Any, venv: Any, eval_env: Any) ->
                 _finish(job, model, run_dir, model_path, config)
             print(f"{run_dir}: already at {done} env steps, nothing to do")
             return 0
+        check_resumable_files(run_dir)  # everything it rewrites is read before anything is written
         config["hyperparams"] = job.hyperparams
         config["schedules"] = schedule_lengths(job.hyperparams)
         config["timesteps"] = counts

@@ -59,6 +59,7 @@ __all__ = [
     "REPLAY_BUFFER_PREV",
     "STATUS",
     "atomic_write",
+    "check_resumable_files",
     "damaged_name",
     "env_folder_name",
     "evaluation_file",
@@ -364,6 +365,44 @@ def monitor_file(copy: int) -> str:
     return f"{copy}.monitor.csv"
 
 
+def _monitor_lines(run_dir: str | Path) -> list[tuple[Path, list[str]]]:
+    """Each monitor file of a run with its lines.
+
+    :raises DamagedFileError: a monitor file that is not text, or lacks the ``#`` header line and the
+        column line of SB3's format: nothing may rewrite it (a new file would wipe its history)
+    """
+    out = []
+    for path in sorted(Path(run_dir).iterdir()):
+        if _MONITOR_RE.match(path.name) is None or not path.is_file():
+            continue
+        try:
+            lines = path.read_text().splitlines(keepends=True)
+        except UnicodeDecodeError as exc:
+            raise DamagedFileError(path, _reason(exc), _MONITOR_ADVICE) from None
+        if not lines:  # created, nothing written yet: nothing to keep
+            continue
+        if len(lines) < 2 or not lines[0].startswith("#") or "r" not in next(csv.reader([lines[1]])):
+            raise DamagedFileError(
+                path, "no '#' header line and column line of a monitor file", _MONITOR_ADVICE
+            )
+        out.append((path, lines))
+    return out
+
+
+_MONITOR_ADVICE = (
+    "restore its first two lines, or move the file out of the run folder (its episodes are then lost)"
+)
+
+
+def check_resumable_files(run_dir: str | Path) -> None:
+    """Read every file a resume rewrites (monitors, evaluations) before anything is written.
+
+    :raises DamagedFileError: the first that cannot be read
+    """
+    _monitor_lines(run_dir)
+    read_evaluations(run_dir, up_to=0)
+
+
 def trim_monitors(run_dir: str | Path, up_to: int) -> dict[int, tuple[float, list[str]]]:
     """Drop the monitor rows of episodes that ended after SB3 timestep ``up_to``.
 
@@ -376,13 +415,9 @@ def trim_monitors(run_dir: str | Path, up_to: int) -> dict[int, tuple[float, lis
     :return: per env copy, the time ``t`` of its last kept row (0 if none) and the file's columns
     """
     out: dict[int, tuple[float, list[str]]] = {}
-    for path in sorted(Path(run_dir).iterdir()):
+    for path, lines in _monitor_lines(run_dir):
         match = _MONITOR_RE.match(path.name)
-        if match is None or not path.is_file():
-            continue
-        lines = path.read_text().splitlines(keepends=True)
-        if len(lines) < 2 or not lines[0].startswith("#"):
-            continue
+        assert match is not None
         columns = next(csv.reader([lines[1]]))
         steps = columns.index("sb3_timesteps") if "sb3_timesteps" in columns else None
         kept: list[str] = []

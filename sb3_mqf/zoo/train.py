@@ -20,6 +20,7 @@ from typing import Any
 
 from sb3_mqf.zoo.build import EVAL_SEED_OFFSET, check_buildable, check_counts, prepare
 from sb3_mqf.zoo.checkpoints import resume_candidates
+from sb3_mqf.zoo.env_ids import check_run_env
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.hyperparams import entry_key, rebudget
 from sb3_mqf.zoo.job import INTERRUPTED, TrainJob, run_job, tensorboard_folder
@@ -164,6 +165,7 @@ def resume_run(args: Any, command: str) -> int:
     jobs = []
     for run_dir in run_dirs:
         config = load_config(run_dir)
+        check_run_env(str(config.get("env", "")), run_dir, getattr(args, "trust_env", False))
         if config.get("status") == "failed":
             raise ZooError(
                 f"--resume: {run_dir} failed (its loss turned non-finite): its weights cannot be trusted; "
