@@ -608,3 +608,25 @@ def test_a_run_folder_naming_an_untrusted_env_factory_is_not_imported(run, tmp_p
     for argv in (["evaluate", str(RUN)], ["train", "--resume", str(RUN)]):
         _fails(argv, capsys, "env factory 'subprocess:run'", "--trust-env")
     assert not marker.exists()
+
+
+@pytest.mark.parametrize("damage", ["missing", "damaged"])
+def test_report_names_a_run_it_cannot_value(run, capsys, damage):
+    config = _config(RUN)
+    config["status"] = "complete"
+    (RUN / "config.yml").write_text(yaml.safe_dump(config))
+    if damage == "missing":
+        (RUN / "evaluations.npz").unlink()
+    else:
+        (RUN / "evaluations.npz").write_bytes(b"not an npz")
+    capsys.readouterr()
+    assert main(["report", "-f", "logs"]) == 0
+    err = capsys.readouterr().err
+    assert "leaving out 1 run(s) without a value" in err and str(RUN) in err and "evaluations.npz" in err
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "(0, 'step')", "(1, 'week')"])
+def test_a_train_freq_sb3_would_assert_on_is_one_line(value, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    _fails([*TRAIN, "-n", "100", "--hyperparams", *TINY, f"train_freq:{value}"], capsys, "train_freq=")
+    assert not Path("logs").exists()

@@ -172,6 +172,19 @@ def check_max_grad_norm(max_grad_norm: float | None) -> None:
         )
 
 
+def check_train_freq(train_freq: Any) -> None:
+    """Refuse a ``train_freq`` SB3 would only assert on once training starts: an int >= 1, or
+    ``(n >= 1, "step" | "episode")``."""
+    n, unit = (
+        (train_freq, "step") if not isinstance(train_freq, (tuple, list)) else (tuple(train_freq) + ("",))[:2]
+    )
+    unit = getattr(unit, "value", unit)  # SB3's TrainFrequencyUnit
+    if not (_is_int(n) and n >= 1 and unit in ("step", "episode")):
+        raise ValueError(
+            f"train_freq={train_freq!r} is out of range: expected an integer >= 1 or (n >= 1, 'step' | 'episode')"
+        )
+
+
 def check_learning_rate(learning_rate: Any, name: str = "learning_rate") -> None:
     """Refuse a constant learning rate that is not a finite number > 0 (schedules are callables)."""
     if isinstance(learning_rate, (int, float)) and not (0 < learning_rate < math.inf):

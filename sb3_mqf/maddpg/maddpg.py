@@ -47,6 +47,7 @@ from sb3_mqf.common.utils import (
     check_max_grad_norm,
     check_noise,
     check_off_policy_args,
+    check_train_freq,
     make_action_noise,
     require_agents_layout,
 )
@@ -140,6 +141,7 @@ class MADDPG(BudgetChecks, CriticLearningRate, OffPolicyAlgorithm):
         if critic_learning_rate is not None:
             check_learning_rate(critic_learning_rate, "critic_learning_rate")
         check_max_grad_norm(max_grad_norm)
+        check_train_freq(train_freq)
         env = resolve_env(env, self.layout, algo, seed)
         n_agents = None
         if env is not None:

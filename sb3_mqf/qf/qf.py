@@ -37,6 +37,7 @@ from sb3_mqf.common.utils import (
     check_learning_rate,
     check_max_grad_norm,
     check_off_policy_args,
+    check_train_freq,
 )
 from sb3_mqf.qf.policies import MlpQFunctional, QFunctionalPolicy
 
@@ -163,6 +164,7 @@ class QF(BudgetChecks, OffPolicyAlgorithm):
         check_off_policy_args(buffer_size, learning_starts, batch_size, tau, gamma, gradient_steps)
         check_learning_rate(learning_rate)
         check_max_grad_norm(max_grad_norm)
+        check_train_freq(train_freq)
         for name, value in (
             ("exploration_initial_eps", exploration_initial_eps),
             ("exploration_final_eps", exploration_final_eps),

@@ -65,12 +65,33 @@ def cell_values(runs: list[Run]) -> dict[tuple[str, str, str], list[float]]:
     """``(label, env_id, metric) -> [final value of each seed]`` for every metric of the paper's tables."""
     metrics_of = {env: metrics for _, columns in TABLES.values() for env, _, metrics in columns}
     out: dict[tuple[str, str, str], list[float]] = defaultdict(list)
+    left_out = []
     for run in runs:
+        found = False
         for metric in metrics_of.get(run.env, []):
             value = run.final(metric)
             if value is not None:
                 out[(run.label, run.env, metric)].append(value)
+                found = True
+        if not found and run.env in metrics_of:
+            left_out.append(f"{run.path} ({_why_no_value(run)})")
+    if left_out:
+        print(
+            f"sb3-mqf report: leaving out {len(left_out)} run(s) without a value: {', '.join(left_out)}",
+            file=sys.stderr,
+        )
     return out
+
+
+def _why_no_value(run: Run) -> str:
+    """Why a run gives the report no value: no final evaluation, and its evaluations cannot say."""
+    if run.final_evaluation is not None:
+        return "its final evaluation has none of the scenario's metrics"
+    try:
+        run.curve("reward")
+    except ZooError as exc:
+        return f"no final evaluation, and {exc}"
+    return "no final evaluation, and no evaluation in evaluations.npz"
 
 
 #: Metrics that are rates in [0, 1]: their intervals stay inside it.
