@@ -630,3 +630,21 @@ def test_a_train_freq_sb3_would_assert_on_is_one_line(value, tmp_path, monkeypat
     monkeypatch.chdir(tmp_path)
     _fails([*TRAIN, "-n", "100", "--hyperparams", *TINY, f"train_freq:{value}"], capsys, "train_freq=")
     assert not Path("logs").exists()
+
+
+def test_a_model_saved_by_another_algorithm_is_refused(tmp_path):
+    from sb3_mqf import IQF, MQF
+    from sb3_mqf.envs import make_vec_env
+
+    env = make_vec_env(ENV, n_envs=1, seed=0)
+    small = dict(learning_starts=10, batch_size=8, policy_kwargs=dict(net_arch=[8], n_action_samples=16))
+    MQF("MlpQFunctional", env, **small).save(tmp_path / "mqf")
+    IQF("MlpQFunctional", env, **small).save(tmp_path / "iqf")
+    with pytest.raises(ValueError, match="holds a MQF model, not a IQF one: load it with MQF.load"):
+        IQF.load(tmp_path / "mqf.zip")
+    with pytest.raises(ValueError, match="holds a IQF model, not a MQF one"):
+        MQF.load(tmp_path / "iqf.zip")
+    assert (
+        type(MQF.load(tmp_path / "mqf.zip", env=env)) is MQF
+        and MQF.load(tmp_path / "mqf.zip").saved_by == "MQF"
+    )

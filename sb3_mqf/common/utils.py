@@ -239,6 +239,27 @@ def _is_int(value: Any) -> bool:
     return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
 
 
+class SameClassOnLoad:
+    """Mixin for an SB3 algorithm: save the class's name with the model, and refuse to load a model
+    that another class saved (SB3 would load ``mqf.zip`` into ``IQF`` without a word).
+
+    Models saved before the name was recorded load as before.
+    """
+
+    def _setup_model(self) -> None:
+        self.__dict__.setdefault("saved_by", type(self).__name__)  # at load, the saved name is already here
+        super()._setup_model()  # type: ignore[misc]
+
+    @classmethod
+    def load(cls, path: Any, *args: Any, **kwargs: Any) -> Any:
+        model = super().load(path, *args, **kwargs)  # type: ignore[misc]
+        if model.saved_by != cls.__name__:
+            raise ValueError(
+                f"{path} holds a {model.saved_by} model, not a {cls.__name__} one: load it with {model.saved_by}.load"
+            )
+        return model
+
+
 class BudgetChecks:
     """Mixin for an SB3 off-policy algorithm: refuse a minibatch larger than the replay buffer
     holds, and warn of a budget that ends before ``learning_starts`` (no gradient step)."""

@@ -41,6 +41,7 @@ from sb3_mqf.common.buffers import AgentRowsReplayBuffer
 from sb3_mqf.common.utils import (
     BudgetChecks,
     CriticLearningRate,
+    SameClassOnLoad,
     check_action_space,
     check_noise,
     check_off_policy_args,
@@ -51,7 +52,7 @@ from sb3_mqf.ddpg.policies import DDPGPolicy, PerAgentDDPGPolicy
 from sb3_mqf.envs.env_util import resolve_env
 
 
-class _LayoutDDPG(BudgetChecks, CriticLearningRate, DDPG):
+class _LayoutDDPG(SameClassOnLoad, BudgetChecks, CriticLearningRate, DDPG):
     """SB3's DDPG on one multi-agent layout, with the paper's defaults and a separate critic learning rate.
 
     :param policy: ``"MlpPolicy"`` (:class:`DDPGPolicy`) or a ``TD3Policy`` subclass

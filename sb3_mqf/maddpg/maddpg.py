@@ -41,6 +41,7 @@ from sb3_mqf.common.torch_layers import BatchedMlp, clip_grad_norm_per_member
 from sb3_mqf.common.utils import (
     BudgetChecks,
     CriticLearningRate,
+    SameClassOnLoad,
     check_action_space,
     check_finite_loss,
     check_learning_rate,
@@ -60,7 +61,7 @@ SelfMADDPG = TypeVar("SelfMADDPG", bound="MADDPG")
 REWARDS = ("individual", "team")
 
 
-class MADDPG(BudgetChecks, CriticLearningRate, OffPolicyAlgorithm):
+class MADDPG(SameClassOnLoad, BudgetChecks, CriticLearningRate, OffPolicyAlgorithm):
     """Multi-agent DDPG with centralised critics on the agents layout.
 
     :param policy: ``"MlpPolicy"`` or a :class:`~sb3_mqf.maddpg.policies.MADDPGPolicy` subclass

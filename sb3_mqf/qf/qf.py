@@ -32,6 +32,7 @@ from torch.nn import functional as F
 
 from sb3_mqf.common.utils import (
     BudgetChecks,
+    SameClassOnLoad,
     check_action_space,
     check_finite_loss,
     check_learning_rate,
@@ -59,7 +60,7 @@ class AgentBatch(NamedTuple):
     discounts: th.Tensor | float  # [B, 1] for n-step buffers, else gamma
 
 
-class QF(BudgetChecks, OffPolicyAlgorithm):
+class QF(SameClassOnLoad, BudgetChecks, OffPolicyAlgorithm):
     """Q-functionals for continuous actions.
 
     :param policy: ``"MlpQFunctional"`` (alias ``"MlpPolicy"``) or a :class:`~sb3_mqf.qf.policies.QFunctionalPolicy` subclass
