@@ -648,3 +648,56 @@ def test_a_model_saved_by_another_algorithm_is_refused(tmp_path):
         type(MQF.load(tmp_path / "mqf.zip", env=env)) is MQF
         and MQF.load(tmp_path / "mqf.zip").saved_by == "MQF"
     )
+
+
+POISON = '''
+import numpy as np
+from pettingzoo.utils.wrappers import BaseParallelWrapper
+from sb3_mqf.envs import make_env
+
+
+class Poison(BaseParallelWrapper):
+    """2A2L whose second agent's reward is NaN from env step ``at`` on (0: its first observation)."""
+
+    def __init__(self, env, at):
+        super().__init__(env)
+        self.at, self.steps = at, 0
+
+    def reset(self, seed=None, options=None):
+        obs, infos = self.env.reset(seed=seed, options=options)
+        if self.at == 0:
+            obs = {**obs, self.possible_agents[1]: np.full_like(obs[self.possible_agents[1]], np.nan)}
+        return obs, infos
+
+    def step(self, actions):
+        obs, rewards, terms, truncs, infos = self.env.step(actions)
+        self.steps += 1
+        if self.steps >= self.at:
+            rewards = {**rewards, self.possible_agents[1]: float("nan")}
+        return obs, rewards, terms, truncs, infos
+
+
+def make(at=0):
+    return Poison(make_env("LandmarkCapture-2A2L-v0"), at)
+'''
+
+
+@pytest.mark.parametrize("at", [0, 80])
+def test_an_env_that_returns_nan_stops_in_one_line_and_leaves_no_running_folder(
+    at, tmp_path, monkeypatch, capsys
+):
+    (tmp_path / "poisoned_env.py").write_text(POISON)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.chdir(tmp_path)
+    argv = ["train", "--algo", "mqf", "--env", "poisoned_env:make", "--env-kwargs", f"at:{at}", "-n", "150"]
+    err = _fails(
+        [*argv, "--eval-freq", "50", "--eval-episodes", "1", "--verbose", "0", "--hyperparams", *TINY],
+        capsys,
+        "non-finite",
+        "agent_1",
+    )
+    runs = list(Path("logs").glob("mqf/*")) if Path("logs").exists() else []
+    if at == 0:  # caught by the check before training: no folder
+        assert runs == [] and "after reset" in err
+    else:  # during training: the folder stays, marked failed
+        assert len(runs) == 1 and _config(runs[0])["status"] == "failed" and "marked failed" in err

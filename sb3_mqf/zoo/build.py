@@ -237,6 +237,23 @@ def check_device(device: str) -> None:
         raise ZooError(f"--device {device}: this machine has no CUDA GPU torch can use; use auto or cpu")
 
 
+def _first_step(venv: Any) -> None:
+    """Reset the env and take one random step, so that an env that fails at once (NaN at its
+    first reset, a step that raises) fails here, before any folder exists.
+
+    :raises ZooError: the env's own one-line error (a non-finite observation or reward)
+    """
+    import numpy as np
+
+    from sb3_mqf.common.vec_env.parallel_env import NonFiniteEnvError
+
+    try:
+        venv.reset()
+        venv.step(np.stack([venv.action_space.sample() for _ in range(venv.num_envs)]))
+    except NonFiniteEnvError as exc:
+        raise ZooError(str(exc)) from None
+
+
 def check_buildable(algo: str, env_id: str, hyperparams: dict[str, Any], device: str = "auto") -> None:
     """Build the run's envs and model once and discard them: every error of :func:`build_model`, before
     anything is written.
@@ -249,6 +266,7 @@ def check_buildable(algo: str, env_id: str, hyperparams: dict[str, Any], device:
         with warnings.catch_warnings():  # the real build warns again; say it once
             warnings.simplefilter("ignore")
             build_model(algo, hyperparams, venv, seed=0, device=device)
+        _first_step(venv)
     finally:
         venv.close()
         eval_env.close()

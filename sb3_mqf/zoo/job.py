@@ -221,6 +221,7 @@ def _run_locked(job: TrainJob, resume: bool) -> int:
 
 def _train(job: TrainJob, resume: bool, model: Any, venv: Any, eval_env: Any) -> int:
     from sb3_mqf.common.utils import indices_per_copy
+    from sb3_mqf.common.vec_env.parallel_env import NonFiniteEnvError
     from sb3_mqf.zoo.callbacks import AtomicCheckpointCallback, GreedyEvalCallback, MonitorCallback
 
     run_dir = Path(job.run_dir)
@@ -287,7 +288,7 @@ def _train(job: TrainJob, resume: bool, model: Any, venv: Any, eval_env: Any) ->
             file=sys.stderr,
         )
         return INTERRUPTED
-    except FloatingPointError as exc:  # a non-finite loss: the weights are lost, say so and stop
+    except (FloatingPointError, NonFiniteEnvError) as exc:  # NaN in the loss or the env: say so and stop
         _add_training_time(config, started)
         config["status"] = "failed"
         write_config(run_dir, config)

@@ -139,6 +139,10 @@ def add_episode_metrics(info: dict[str, Any], metrics: Mapping[str, float]) -> N
         info["is_success"] = bool(metrics["success"])
 
 
+class NonFiniteEnvError(ValueError):
+    """An env returned NaN or inf (a ``ValueError``, so callers that caught that still do)."""
+
+
 def check_finite(
     env: ParallelEnv, observations: Mapping[str, Any], rewards: Mapping[str, Any] | None, when: str
 ) -> None:
@@ -148,12 +152,12 @@ def check_finite(
     :param observations: each agent's observation
     :param rewards: each agent's reward (``None`` after a reset)
     :param when: where in the episode, for the message (``"after reset"``, ``"at step 12"``)
-    :raises ValueError: one line naming the env, the agent, the field and the step
+    :raises NonFiniteEnvError: one line naming the env, the agent, the field and the step
     """
     for field, values in (("observation", observations), ("reward", rewards or {})):
         for agent, value in values.items():
             if not np.all(np.isfinite(value)):
-                raise ValueError(
+                raise NonFiniteEnvError(
                     f"{type(env).__name__} returned a non-finite {field} for agent {agent!r} {when} "
                     f"({np.asarray(value).ravel()[:6].tolist()}): fix the env or wrap it, e.g. with "
                     "supersuit.clip_reward_v0 / an observation wrapper"
