@@ -701,3 +701,31 @@ def test_an_env_that_returns_nan_stops_in_one_line_and_leaves_no_running_folder(
         assert runs == [] and "after reset" in err
     else:  # during training: the folder stays, marked failed
         assert len(runs) == 1 and _config(runs[0])["status"] == "failed" and "marked failed" in err
+
+
+@pytest.mark.parametrize(
+    ("text", "fragments"),
+    [
+        (
+            "LandmarkCapture-2A2L-v0:\n  n_timesteps: 100\n  policy: MlpQFunctional\n"
+            "  policy_kwargs: \"__import__('os').system('true')\"\n",
+            ["policy_kwargs", "may be called"],
+        ),
+        (
+            "LandmarkCapture-2A2L-v0:\n  n_timesteps: 100\n  policy: MlpQFunctional\n  env_kwargs: oops\n",
+            ["env_kwargs='oops' must be a dict"],
+        ),
+        (b"LandmarkCapture-2A2L-v0:\n  policy: \xff\xfe\n", ["not UTF-8 text"]),
+    ],
+)
+def test_a_bad_conf_file_is_one_line(text, fragments, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    conf = tmp_path / "bad.yml"
+    conf.write_bytes(text if isinstance(text, bytes) else text.encode())
+    _fails([*TRAIN, "-n", "100", "--conf-file", str(conf)], capsys, "bad.yml", *fragments)
+    assert not Path("logs").exists()
+
+
+def test_a_final_evaluation_of_the_wrong_shape_is_one_line(run, capsys):
+    (RUN / "final_evaluation.json").write_text('{"metrics": [1]}')
+    _fails(["report", "-f", "logs"], capsys, "final_evaluation.json", "'metrics' is not a mapping")

@@ -21,6 +21,7 @@ from sb3_mqf.zoo.env_ids import check_env_id, checked_factory, is_factory_id
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.hyperparams import (
     algo_kwargs,
+    check_policy_kwargs,
     cut_budget,
     load_entry,
     make_schedule,
@@ -34,6 +35,7 @@ __all__ = [
     "apply_schedules",
     "build_model",
     "check_buildable",
+    "check_values",
     "check_env_id",
     "env_layout",
     "make_env",
@@ -86,17 +88,17 @@ def prepare(
             raise ZooError(f"-n/--n-timesteps must be positive, got {n_timesteps}")
         merged["n_timesteps"] = int(n_timesteps)
     validate_keys(merged, cls, env_id, path, sources)
-    check_finite_values(merged, env_id, path, sources)
+    check_values(merged, env_id, path, sources)
     check_counts(merged, env_id, path, sources)
     cut_budget(merged, cls, entry, set(overrides))
     return merged, path
 
 
-def check_finite_values(
+def check_values(
     hyperparams: dict[str, Any], env_id: str, path: str | Path, sources: dict[str, str] | None = None
 ) -> None:
-    """Refuse NaN and infinite settings (trained on, they turn every weight into NaN) and
-    ``*_kwargs`` values that are not dicts.
+    """Refuse NaN and infinite settings (trained on, they turn every weight into NaN),
+    ``*_kwargs`` values that are not dicts and ``policy_kwargs`` strings that do not evaluate to one.
 
     :raises ZooError: naming the key, the value and where it was set
     """
@@ -104,7 +106,9 @@ def check_finite_values(
         where = (sources or {}).get(key, path)
         if isinstance(value, float) and not math.isfinite(value):
             raise ZooError(f"{where}: entry {env_id!r}: {key}={value!r} is not finite; give a finite number")
-        if key.endswith("_kwargs") and key != "policy_kwargs" and not isinstance(value, (dict, type(None))):
+        if key == "policy_kwargs" and isinstance(value, str):
+            check_policy_kwargs(value, f"{where}: entry {env_id!r}")
+        elif key.endswith("_kwargs") and not isinstance(value, (dict, type(None))):
             raise ZooError(f"{where}: entry {env_id!r}: {key}={value!r} must be a dict, e.g. {key}:dict(...)")
 
 

@@ -31,6 +31,7 @@ __all__ = [
     "TIMESTEP_KEYS",
     "ZOO_KEYS",
     "algo_kwargs",
+    "check_policy_kwargs",
     "cut_budget",
     "entry_key",
     "load_entry",
@@ -128,7 +129,7 @@ def parse_overrides(entries: Sequence[str] | None, flag: str = "--hyperparams") 
             raise ZooError(f"malformed {flag} entry {entry!r}: {exc}") from None
         if key == "policy_kwargs" and flag == "--hyperparams":
             if isinstance(value, str):
-                value = _check_policy_kwargs(value, f"{flag} entry {entry!r}")
+                value = check_policy_kwargs(value, f"{flag} entry {entry!r}")
             else:
                 if not isinstance(value, dict):
                     raise ZooError(f"malformed {flag} entry {entry!r}: policy_kwargs must be a dict")
@@ -137,7 +138,7 @@ def parse_overrides(entries: Sequence[str] | None, flag: str = "--hyperparams") 
     return out
 
 
-def _check_policy_kwargs(text: str, where: str) -> str:
+def check_policy_kwargs(text: str, where: str) -> str:
     try:
         value = safe_eval(text)
     except ValueError as exc:
@@ -196,9 +197,13 @@ def _load_file(algo: str, conf_file: str | Path | None) -> tuple[dict[Any, Any],
     if not path.is_file():
         raise ZooError(f"hyperparameter file {path} not found (pass one with --conf-file)")
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
     except yaml.YAMLError as exc:
         raise ZooError(f"{path}: not valid YAML: {' '.join(str(exc).split())}") from None
+    except UnicodeDecodeError as exc:
+        raise ZooError(
+            f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}); save it as UTF-8"
+        ) from None
     if not isinstance(data, dict):
         raise ZooError(f"{path}: expected a mapping from env ids to hyperparameters")
     return data, path

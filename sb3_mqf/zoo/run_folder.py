@@ -315,6 +315,9 @@ def read_final_evaluation(run_dir: str | Path, name: str = FINAL_EVALUATION) -> 
         result = json.loads(path.read_text())
         if not isinstance(result, dict):
             raise ValueError("not a JSON object")
+        metrics = result.get("metrics", {})
+        if not isinstance(metrics, dict) or not all(isinstance(m, dict) for m in metrics.values()):
+            raise ValueError("'metrics' is not a mapping of metric names to {mean, ci95, std, n}")
         return result
     except (ValueError, UnicodeDecodeError) as exc:
         raise DamagedFileError(path, _reason(exc), "run sb3-mqf evaluate on the run again") from None
