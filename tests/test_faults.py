@@ -727,5 +727,8 @@ def test_a_bad_conf_file_is_one_line(text, fragments, tmp_path, monkeypatch, cap
 
 
 def test_a_final_evaluation_of_the_wrong_shape_is_one_line(run, capsys):
+    config = _config(RUN)
+    config["status"] = "complete"
+    (RUN / "config.yml").write_text(yaml.safe_dump(config))
     (RUN / "final_evaluation.json").write_text('{"metrics": [1]}')
     _fails(["report", "-f", "logs"], capsys, "final_evaluation.json", "'metrics' is not a mapping")
