@@ -732,3 +732,17 @@ def test_a_final_evaluation_of_the_wrong_shape_is_one_line(run, capsys):
     (RUN / "config.yml").write_text(yaml.safe_dump(config))
     (RUN / "final_evaluation.json").write_text('{"metrics": [1]}')
     _fails(["report", "-f", "logs"], capsys, "final_evaluation.json", "'metrics' is not a mapping")
+
+
+@pytest.mark.parametrize(
+    ("edit", "fragment"),
+    [
+        (lambda c: c.pop("seed"), "needs algo, env, hyperparams and seed"),
+        (lambda c: c.update(hyperparams=None), "hyperparams must be a mapping"),
+    ],
+)
+def test_evaluate_of_a_config_missing_what_it_needs_is_one_line(run, capsys, edit, fragment):
+    config = _config(RUN)
+    edit(config)
+    (RUN / "config.yml").write_text(yaml.safe_dump(config))
+    _fails(["evaluate", str(RUN)], capsys, "config.yml", fragment)

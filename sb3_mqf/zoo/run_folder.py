@@ -348,8 +348,12 @@ def load_config(run_dir: str | Path) -> dict[str, Any]:
         config = yaml.safe_load(path.read_text())
     except (yaml.YAMLError, UnicodeDecodeError):
         config = None
-    if not isinstance(config, dict) or not {"algo", "env", "hyperparams"} <= set(config):
-        raise ZooError(f"{path} is not a sb3-mqf run config (needs algo, env and hyperparams)")
+    if not isinstance(config, dict) or not {"algo", "env", "hyperparams", "seed"} <= set(config):
+        raise ZooError(f"{path} is not a sb3-mqf run config (needs algo, env, hyperparams and seed)")
+    if not isinstance(config["hyperparams"], dict) or not isinstance(config["seed"], int):
+        raise ZooError(
+            f"{path}: hyperparams must be a mapping and seed an integer; restore them from the run's command"
+        )
     if "timestep_factor" in config:
         config.setdefault("indices_per_copy", config.pop("timestep_factor"))
     return config
