@@ -746,3 +746,13 @@ def test_evaluate_of_a_config_missing_what_it_needs_is_one_line(run, capsys, edi
     edit(config)
     (RUN / "config.yml").write_text(yaml.safe_dump(config))
     _fails(["evaluate", str(RUN)], capsys, "config.yml", fragment)
+
+
+def test_a_config_naming_another_env_is_not_called_damaged(run, capsys):
+    config = _config(RUN)
+    config["env"] = "LandmarkCapture-5A5L-v0"
+    (RUN / "config.yml").write_text(yaml.safe_dump(config))
+    err = _fails(
+        ["evaluate", str(RUN), "--checkpoint"], capsys, "other spaces", "config.yml names another env"
+    )
+    assert "damaged" not in err

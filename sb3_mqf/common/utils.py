@@ -239,6 +239,10 @@ def _is_int(value: Any) -> bool:
     return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
 
 
+class WrongAlgorithmError(ValueError):
+    """A model file saved by another algorithm class than the one loading it."""
+
+
 class SameClassOnLoad:
     """Mixin for an SB3 algorithm: save the class's name with the model, and refuse to load a model
     that another class saved (SB3 would load ``mqf.zip`` into ``IQF`` without a word).
@@ -254,7 +258,7 @@ class SameClassOnLoad:
     def load(cls, path: Any, *args: Any, **kwargs: Any) -> Any:
         model = super().load(path, *args, **kwargs)  # type: ignore[misc]
         if model.saved_by != cls.__name__:
-            raise ValueError(
+            raise WrongAlgorithmError(
                 f"{path} holds a {model.saved_by} model, not a {cls.__name__} one: load it with {model.saved_by}.load"
             )
         return model

@@ -61,11 +61,20 @@ def load_algorithm(cls: type, path: str | Path, advice: str = "", **kwargs: Any)
     :param path: the model file
     :param advice: what the user can do about a damaged file (for the message)
     """
+    from sb3_mqf.common.utils import WrongAlgorithmError
+
     try:
         return cls.load(path, **kwargs)  # type: ignore[attr-defined]
     except (KeyboardInterrupt, MemoryError, ZooError):
         raise
+    except WrongAlgorithmError as exc:
+        raise ZooError(f"{exc}; the run's config.yml names another algorithm than its model's") from None
     except Exception as exc:  # SB3 raises AssertionError, ValueError, KeyError, BadZipFile, pickle errors...
+        if "spaces do not match" in str(exc):  # an intact model, an env of other spaces
+            raise ZooError(
+                f"{path} was trained on an env of other spaces than the one the run's config.yml builds "
+                f"({_reason(exc)}): the config names another env or other env_kwargs than the model's"
+            ) from None
         raise DamagedFileError(path, _reason(exc), advice) from None
 
 
