@@ -753,6 +753,6 @@ def test_a_config_naming_another_env_is_not_called_damaged(run, capsys):
     config["env"] = "LandmarkCapture-5A5L-v0"
     (RUN / "config.yml").write_text(yaml.safe_dump(config))
     err = _fails(
-        ["evaluate", str(RUN), "--checkpoint"], capsys, "other spaces", "config.yml names another env"
+        ["evaluate", str(RUN), "--checkpoint"], capsys, "other spaces", "the config names another env"
     )
     assert "damaged" not in err
