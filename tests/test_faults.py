@@ -756,3 +756,10 @@ def test_a_config_naming_another_env_is_not_called_damaged(run, capsys):
         ["evaluate", str(RUN), "--checkpoint"], capsys, "other spaces", "the config names another env"
     )
     assert "damaged" not in err
+
+
+def test_a_lock_that_is_a_folder_is_one_line(run, capsys):
+    (RUN / "train.lock").mkdir()
+    before = (RUN / "config.yml").read_text()
+    _fails(["train", "--resume", str(RUN)], capsys, "train.lock is a folder")
+    assert (RUN / "config.yml").read_text() == before

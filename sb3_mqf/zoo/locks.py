@@ -146,6 +146,10 @@ class RunLock:
             try:
                 fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
             except FileExistsError:
+                if self.path.is_dir():
+                    raise ZooError(
+                        f"{self.path} is a folder, not a lock file: remove it (no sb3-mqf process makes one)"
+                    ) from None
                 self._take_over_if_stale()
                 continue
             except OSError as exc:
