@@ -146,6 +146,7 @@ def test_unreachable_address_is_one_line(tmp_path, capsys):
     assert exc.value.code == 2
     assert err.count("\n") == 1 and err.startswith(f"sb3-mqf sweep: error: --address 127.0.0.1:{port}: ")
     assert not ray.is_initialized()
+    assert not (tmp_path / "logs").exists()  # no run folder queued for a cluster that is not there
 
 
 def test_sweep_on_a_local_ray_resumes_an_unfinished_run_when_relaunched(tmp_path, short_tmp, capsys):

@@ -269,6 +269,8 @@ def sweep(args: Any) -> int:
 
     command = "sb3-mqf sweep " + " ".join(args.argv) if getattr(args, "argv", None) else "sb3-mqf sweep"
     ray = import_ray()
+    if args.address is not None:
+        _check_address(args.address)  # before any run folder is queued
     todo, done = _cell_jobs(args, command)
     total = len(todo) + len(done)
     for cell, run_dir in done:
