@@ -13,6 +13,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
@@ -763,3 +764,40 @@ def test_a_lock_that_is_a_folder_is_one_line(run, capsys):
     before = (RUN / "config.yml").read_text()
     _fails(["train", "--resume", str(RUN)], capsys, "train.lock is a folder")
     assert (RUN / "config.yml").read_text() == before
+
+
+def test_ctrl_c_to_the_parent_alone_says_what_each_run_came_to(tmp_path):
+    """SIGINT to the parent of --n-jobs 2 only: the workers train on; the parent waits, then names each
+    run's status (here complete) instead of claiming they were interrupted."""
+    argv = [
+        sys.executable,
+        "-m",
+        "sb3_mqf.zoo",
+        *TRAIN,
+        "-n",
+        "150",
+        "--seeds",
+        "0",
+        "1",
+        "--n-jobs",
+        "2",
+        "-f",
+        str(tmp_path / "logs"),
+        "--hyperparams",
+        *TINY,
+    ]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    proc = subprocess.Popen(
+        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True
+    )
+    runs = [tmp_path / "logs" / "mqf" / f"{ENV}_{n}" for n in (1, 2)]
+    deadline = time.monotonic() + 120
+    while not all((run / "0.monitor.csv").exists() for run in runs):  # both workers are training
+        assert time.monotonic() < deadline and proc.poll() is None, proc.communicate()
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)  # to the parent only: its workers are other processes
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 130, err
+    assert "interrupted: waiting for the running jobs" in err
+    for run in runs:
+        assert f"{run}: complete" in err and _config(run)["status"] == "complete"

@@ -14,7 +14,7 @@ import multiprocessing
 import os
 import random
 import sys
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +56,14 @@ def _run_in_worker(job: TrainJob, resume: bool) -> tuple[int, str | None]:
         return INTERRUPTED, None
 
 
+def _status_of(run_dir: str) -> str:
+    """A run's ``status`` once its job has ended (``None`` before a config was written)."""
+    try:
+        return str(load_config(run_dir).get("status"))
+    except ZooError:
+        return "no config (removed or never written)"
+
+
 def _run_all(jobs: list[TrainJob], n_jobs: int, resume: bool) -> int:
     if n_jobs <= 1 or len(jobs) == 1:
         codes = [run_job(job, resume) for job in jobs]
@@ -65,13 +73,22 @@ def _run_all(jobs: list[TrainJob], n_jobs: int, resume: bool) -> int:
         job.n_threads, job.progress = threads, False  # progress bars of parallel jobs would interleave
     # spawn, not fork: forking a process that already ran torch can deadlock its thread pools.
     with ProcessPoolExecutor(max_workers=n_jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = [pool.submit(_run_in_worker, job, resume) for job in jobs]
         try:
-            results = list(pool.map(_run_in_worker, jobs, [resume] * len(jobs)))
+            results = [future.result() for future in futures]
         except KeyboardInterrupt:
-            # Ctrl-C reaches the workers too (one process group); each saves its run before exiting.
-            print(
-                "\ninterrupted: running jobs save their models; continue them with --resume", file=sys.stderr
-            )
+            # A terminal's Ctrl-C reaches the workers too (one process group) and each saves its run;
+            # a signal to this process alone does not, and they train on. Start no more, and say
+            # what each run came to.
+            for future in futures:
+                future.cancel()
+            print("\ninterrupted: waiting for the running jobs to save or finish", file=sys.stderr)
+            for job, future in zip(jobs, futures, strict=True):
+                if not future.cancelled():
+                    wait([future])  # a second Ctrl-C stops waiting
+                state = "not started" if future.cancelled() else _status_of(job.run_dir)
+                print(f"  {job.run_dir}: {state}", file=sys.stderr)
+            print("continue the unfinished ones with sb3-mqf train --resume RUN_DIR", file=sys.stderr)
             return INTERRUPTED
     code = 0
     for job, (status, message) in zip(jobs, results, strict=True):
