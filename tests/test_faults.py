@@ -801,3 +801,14 @@ def test_ctrl_c_to_the_parent_alone_says_what_each_run_came_to(tmp_path):
     assert "interrupted: waiting for the running jobs" in err
     for run in runs:
         assert f"{run}: complete" in err and _config(run)["status"] == "complete"
+
+
+def test_an_optimizer_that_needs_a_closure_and_a_tensorboard_file_are_one_line(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    lbfgs = "policy_kwargs:dict(net_arch=[16], n_action_samples=32, optimizer_class=th.optim.LBFGS)"
+    _fails(
+        [*TRAIN, "-n", "100", "--hyperparams", *TINY, lbfgs], capsys, "optimizer_class=LBFGS needs a closure"
+    )
+    Path("tb").write_text("a file")
+    _fails([*TRAIN, "-n", "100", "-tb", "tb", "--hyperparams", *TINY], capsys, "-tb tb: is a file")
+    assert not Path("logs").exists()

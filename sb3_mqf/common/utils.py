@@ -185,6 +185,16 @@ def check_train_freq(train_freq: Any) -> None:
         )
 
 
+def check_optimizer(policy_kwargs: dict[str, Any] | None) -> None:
+    """Refuse an optimizer whose ``step`` needs a closure (``LBFGS``): SB3-style updates call ``step()``."""
+    optimizer = (policy_kwargs or {}).get("optimizer_class")
+    if isinstance(optimizer, type) and issubclass(optimizer, th.optim.LBFGS):
+        raise ValueError(
+            f"optimizer_class={optimizer.__name__} needs a closure in step(), which these updates do not pass; "
+            "use Adam, AdamW, RMSprop, SGD, ..."
+        )
+
+
 def check_learning_rate(learning_rate: Any, name: str = "learning_rate") -> None:
     """Refuse a constant learning rate that is not a finite number > 0 (schedules are callables)."""
     if isinstance(learning_rate, (int, float)) and not (0 < learning_rate < math.inf):

@@ -48,6 +48,7 @@ from sb3_mqf.common.utils import (
     check_max_grad_norm,
     check_noise,
     check_off_policy_args,
+    check_optimizer,
     check_train_freq,
     make_action_noise,
     require_agents_layout,
@@ -143,6 +144,7 @@ class MADDPG(SameClassOnLoad, BudgetChecks, CriticLearningRate, OffPolicyAlgorit
             check_learning_rate(critic_learning_rate, "critic_learning_rate")
         check_max_grad_norm(max_grad_norm)
         check_train_freq(train_freq)
+        check_optimizer(policy_kwargs)
         env = resolve_env(env, self.layout, algo, seed)
         n_agents = None
         if env is not None:

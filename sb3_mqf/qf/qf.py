@@ -38,6 +38,7 @@ from sb3_mqf.common.utils import (
     check_learning_rate,
     check_max_grad_norm,
     check_off_policy_args,
+    check_optimizer,
     check_train_freq,
 )
 from sb3_mqf.qf.policies import MlpQFunctional, QFunctionalPolicy
@@ -166,6 +167,7 @@ class QF(SameClassOnLoad, BudgetChecks, OffPolicyAlgorithm):
         check_learning_rate(learning_rate)
         check_max_grad_norm(max_grad_norm)
         check_train_freq(train_freq)
+        check_optimizer(policy_kwargs)
         for name, value in (
             ("exploration_initial_eps", exploration_initial_eps),
             ("exploration_final_eps", exploration_final_eps),

@@ -39,11 +39,14 @@ __all__ = [
 
 
 def check_tensorboard(flag: str | None) -> None:
-    """Refuse ``-tb`` when TensorBoard is not installed (SB3 would fail with an ImportError once training starts)."""
+    """Refuse ``-tb`` when TensorBoard is not installed, or at a path that is a file (SB3 would fail
+    once training starts)."""
     if flag is not None and importlib.util.find_spec("tensorboard") is None:
         raise ZooError(
             "-tb needs TensorBoard, which is not installed: pip install tensorboard (or pip install -e '.[dev]')"
         )
+    if flag is not None and Path(flag).exists() and not Path(flag).is_dir():
+        raise ZooError(f"-tb {flag}: is a file, not a folder for TensorBoard logs; name a folder")
 
 
 def _run_in_worker(job: TrainJob, resume: bool) -> tuple[int, str | None]:
