@@ -812,3 +812,19 @@ def test_an_optimizer_that_needs_a_closure_and_a_tensorboard_file_are_one_line(t
     Path("tb").write_text("a file")
     _fails([*TRAIN, "-n", "100", "-tb", "tb", "--hyperparams", *TINY], capsys, "-tb tb: is a file")
     assert not Path("logs").exists()
+
+
+def test_report_to_a_path_it_cannot_write_is_one_line(run, capsys):
+    config = _config(RUN)
+    config["status"] = "complete"
+    (RUN / "config.yml").write_text(yaml.safe_dump(config))
+    Path("a_file").write_text("not a folder")
+    _fails(["report", "-f", "logs", "-o", "a_file/r.md"], capsys, "a_file/r.md", "Not a directory")
+
+
+def test_a_gif_path_that_is_a_folder_is_one_line(run, capsys):
+    Path("gif_folder").mkdir()
+    config = _config(RUN)
+    config["status"] = "complete"
+    (RUN / "config.yml").write_text(yaml.safe_dump(config))
+    _fails(["evaluate", str(RUN), "--checkpoint", "-n", "1", "--gif", "gif_folder"], capsys, "gif_folder")

@@ -415,3 +415,11 @@ def main(argv: Sequence[str] | None = None, callbacks: Sequence[Any] | None = No
     except ZooError as exc:
         print(f"sb3-mqf {args.command}: error: {exc}", file=sys.stderr)
         raise SystemExit(USAGE_ERROR) from None
+    except OSError as exc:  # a read-only folder, a full disk, a path that is a folder: what and where
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(
+            f"sb3-mqf {args.command}: error: {where}{exc.strerror or exc} (files written so far are intact; "
+            "free space or make the folder writable, then run the command again)",
+            file=sys.stderr,
+        )
+        raise SystemExit(USAGE_ERROR) from None

@@ -320,6 +320,8 @@ def evaluate_command(args: Any) -> int:
         raise ZooError(f"--seed must be >= 0 (the copies' seeds are seed + copy), got {args.seed}")
     if args.gif and getattr(args, "fps", 20) < 1:
         raise ZooError(f"--fps must be >= 1, got {args.fps}")
+    if args.gif and (Path(args.gif).is_dir() or not Path(args.gif).parent.is_dir()):
+        raise ZooError(f"--gif {args.gif}: name a file in an existing folder")
     _check_protocol(protocol, args.n_envs)
     check_device(args.device)
     import torch
