@@ -828,3 +828,45 @@ def test_a_gif_path_that_is_a_folder_is_one_line(run, capsys):
     config["status"] = "complete"
     (RUN / "config.yml").write_text(yaml.safe_dump(config))
     _fails(["evaluate", str(RUN), "--checkpoint", "-n", "1", "--gif", "gif_folder"], capsys, "gif_folder")
+
+
+class _DiskFull(BaseCallback):
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= 240:
+            import errno
+
+            raise OSError(errno.ENOSPC, "No space left on device", "logs/mqf/x.tmp")
+        return True
+
+
+def test_a_full_disk_is_one_line_and_the_run_resumes_once_there_is_space(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exc:
+        main([*TRAIN, "-n", "150", "--save-freq", "50", "--hyperparams", *TINY], callbacks=[_DiskFull()])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "No space left on device" in err[0], err
+    config = _config(RUN)
+    assert config["status"] == "stopped" and "No space left" in config["stopped_by"]
+    assert not (RUN / "train.lock").exists()
+    assert main(["train", "--resume", str(RUN)]) == 0 and _config(RUN)["status"] == "complete"
+
+
+def test_a_lock_that_cannot_be_written_leaves_no_empty_lock(tmp_path, monkeypatch):
+    import errno
+
+    from sb3_mqf.zoo.errors import ZooError
+    from sb3_mqf.zoo.locks import RunLock
+
+    real_fdopen = os.fdopen
+
+    def full(fd, *args, **kwargs):
+        handle = real_fdopen(fd, *args, **kwargs)
+        handle.write = lambda text: (_ for _ in ()).throw(OSError(errno.ENOSPC, "No space left on device"))
+        return handle
+
+    monkeypatch.setattr(os, "fdopen", full)
+    with pytest.raises(ZooError, match="cannot write the lock file"):
+        RunLock(tmp_path).acquire()
+    assert not (tmp_path / "train.lock").exists()

@@ -12,6 +12,7 @@ its first checkpoint removes its folder.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import platform
 import shutil
@@ -295,6 +296,14 @@ def _train(job: TrainJob, resume: bool, model: Any, venv: Any, eval_env: Any) ->
         raise RunFailedError(
             f"{run_dir}: {exc}; the run is marked failed (lower learning_rate or check the env)"
         ) from None
+    except OSError as exc:  # a full disk, a folder made read-only: resumable from the last checkpoint
+        config["status"] = "stopped"
+        config["stopped_by"] = " ".join(str(exc).split())
+        with contextlib.suppress(
+            OSError
+        ):  # the disk may still be full; a lock-less `running` reads as stopped
+            write_config(run_dir, config)
+        raise
     except (RuntimeError, MemoryError) as exc:
         error = memory_error(exc, job.hyperparams, "training")
         if error is None:

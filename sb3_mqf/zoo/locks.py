@@ -154,8 +154,12 @@ class RunLock:
                 continue
             except OSError as exc:
                 raise ZooError(f"cannot create the lock file {self.path}: {exc.strerror}") from None
-            with os.fdopen(fd, "w") as f:
-                f.write(me)
+            try:
+                with os.fdopen(fd, "w") as f:
+                    f.write(me)
+            except OSError as exc:  # a full disk: leave no empty lock behind for the next try to wait on
+                self.path.unlink(missing_ok=True)
+                raise ZooError(f"cannot write the lock file {self.path}: {exc.strerror}") from None
             self.held = True
             self._stop.clear()
             self._heartbeat = threading.Thread(target=self._beat, name=_THREAD, daemon=True)
