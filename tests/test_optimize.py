@@ -183,3 +183,34 @@ def test_search_space_keeps_fixed_keys_and_renders_readable_policy_kwargs():
     assert "activation_fn=nn.ReLU" in drawn["policy_kwargs"]
     value = {"net_arch": [64, 64], "activation_fn": safe_eval("nn.Tanh"), "basis": "fourier", "t": (1,)}
     assert safe_eval(render(value)) == value
+
+
+def test_workers_of_one_storage_file_create_it_under_one_lock(tmp_path):
+    """Searches with other study names share a storage file: its tables are created under a lock
+    beside the file, not in each search's folder (two creations at once fail with 'already exists')."""
+    from sb3_mqf.zoo.optimize import _storage_lock_folder
+
+    folder = tmp_path / "logs" / "optimize" / "s"
+    assert _storage_lock_folder(None, folder) == folder
+    assert _storage_lock_folder(f"sqlite:///{tmp_path}/db/x.db", folder) == tmp_path / "db"
+    assert _storage_lock_folder(f"{tmp_path}/j.log", folder) == tmp_path
+    assert _storage_lock_folder(f"journal:{tmp_path}/j/x", folder) == tmp_path / "j"
+    assert _storage_lock_folder("postgresql://host/db", folder) == folder
+    storage = f"sqlite:///{tmp_path / 'one.db'}"
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    command = [sys.executable, "-m", "sb3_mqf.zoo", *OPTIMIZE, "--n-trials", "1", "--storage", storage]
+    command += ["--sampler", "random", "-f", str(tmp_path), "--hyperparams", *TINY]
+    workers = [
+        subprocess.Popen(
+            [*command, "--study-name", name, "--seed", "1"],
+            cwd=ROOT,
+            env=env,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for name in ("a", "b")
+    ]
+    for worker in workers:
+        _, err = worker.communicate(timeout=300)
+        assert worker.returncode == 0, err
+    assert {s.study_name for s in optuna.get_all_study_summaries(storage)} == {"a", "b"}

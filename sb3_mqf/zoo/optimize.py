@@ -183,6 +183,20 @@ def make_pruner(name: str, n_startup_trials: int, n_evaluations: int, eval_freq:
     raise ZooError(f"unknown pruner {name!r}; valid pruners: {', '.join(PRUNERS)}")
 
 
+def _storage_lock_folder(spec: str | None, folder: Path) -> Path:
+    """Where the workers of one storage meet to create it: the folder of its SQLite or journal file
+    (several searches may share one file), else the search folder (a database server has its own
+    transactions)."""
+    if spec is None:
+        return folder
+    path = spec.removeprefix("journal:")
+    if path.startswith("sqlite:///"):
+        path = path.removeprefix("sqlite:///")
+    elif "://" in path:
+        return folder
+    return Path(path).parent
+
+
 @contextlib.contextmanager
 def _creation_lock(folder: Path) -> Iterator[None]:
     """Serialise the workers of one machine while they create the study (and SQLite's tables)."""
@@ -360,15 +374,19 @@ def run_search(
     pruner: Any,
     n_trials: int,
     n_jobs: int = 1,
+    lock_folder: Path | None = None,
 ) -> tuple[Any, int]:
     """Run ``n_trials`` trials of ``search`` in the study ``study_name`` of ``storage`` (created if new).
+
+    ``lock_folder`` (default the search folder) holds the lock under which workers of one storage
+    create the study one at a time.
 
     :return: the study and the exit status (0, or 130 after Ctrl-C)
     :raises ZooError: the study holds another search, or ``--metric`` is not measured
     """
     optuna = _optuna()
     try:
-        with _creation_lock(search.folder):
+        with _creation_lock(lock_folder or search.folder):
             study = optuna.create_study(
                 study_name=study_name,
                 storage=storage,
@@ -556,7 +574,8 @@ def optimize_command(args: Any, pruner: Any | None = None) -> int:
             f"--n-evaluations {args.n_evaluations} is above the budget of {entry['n_timesteps']} env steps"
         )
     folder = search_folder(args.log_folder, args.algo, args.env, args.study_name)
-    with _creation_lock(folder):  # RDBStorage creates its tables on first use: one worker at a time
+    lock_folder = _storage_lock_folder(args.storage, folder)
+    with _creation_lock(lock_folder):  # RDBStorage creates its tables on first use: one worker at a time
         storage = open_storage(args.storage, folder)
     _check_env(args.algo, args.env, entry, seed, args.metric)  # one error, not N failed trials
     search = Search(
@@ -595,6 +614,7 @@ def optimize_command(args: Any, pruner: Any | None = None) -> int:
         pruner,
         args.n_trials,
         args.n_jobs,
+        lock_folder=lock_folder,
     )
     rows = write_trials(study, folder / TRIALS_FILE)
     print_table(rows)
