@@ -575,6 +575,8 @@ def optimize_command(args: Any, pruner: Any | None = None) -> int:
         )
     folder = search_folder(args.log_folder, args.algo, args.env, args.study_name)
     lock_folder = _storage_lock_folder(args.storage, folder)
+    if not lock_folder.is_dir():  # never create the storage's folder: a missing one is the user's to fix
+        lock_folder = folder
     with _creation_lock(lock_folder):  # RDBStorage creates its tables on first use: one worker at a time
         storage = open_storage(args.storage, folder)
     _check_env(args.algo, args.env, entry, seed, args.metric)  # one error, not N failed trials
