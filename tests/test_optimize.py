@@ -214,3 +214,11 @@ def test_workers_of_one_storage_file_create_it_under_one_lock(tmp_path):
         _, err = worker.communicate(timeout=300)
         assert worker.returncode == 0, err
     assert {s.study_name for s in optuna.get_all_study_summaries(storage)} == {"a", "b"}
+
+
+def test_a_storage_spec_that_is_no_file_locks_in_the_search_folder(tmp_path):
+    from sb3_mqf.zoo.optimize import _storage_lock_folder
+
+    folder = tmp_path / "search"
+    assert _storage_lock_folder("not-a-storage", folder) == folder
+    assert _storage_lock_folder("study.db", folder) == Path(".")

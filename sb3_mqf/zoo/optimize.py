@@ -189,12 +189,13 @@ def _storage_lock_folder(spec: str | None, folder: Path) -> Path:
     transactions)."""
     if spec is None:
         return folder
-    path = spec.removeprefix("journal:")
-    if path.startswith("sqlite:///"):
-        path = path.removeprefix("sqlite:///")
-    elif "://" in path:
-        return folder
-    return Path(path).parent
+    if spec.startswith("sqlite:///"):
+        return Path(spec.removeprefix("sqlite:///")).parent
+    if spec.startswith("journal:"):
+        return Path(spec.removeprefix("journal:")).parent
+    if "://" not in spec and Path(spec).suffix in (".db", ".sqlite", ".sqlite3", ".log"):
+        return Path(spec).parent
+    return folder  # a database server (its own transactions), or a spec open_storage refuses
 
 
 @contextlib.contextmanager
