@@ -222,3 +222,47 @@ def test_a_storage_spec_that_is_no_file_locks_in_the_search_folder(tmp_path):
     folder = tmp_path / "search"
     assert _storage_lock_folder("not-a-storage", folder) == folder
     assert _storage_lock_folder("study.db", folder) == Path(".")
+
+
+def test_training_from_best_yml_repeats_the_winning_trial_bit_for_bit(tmp_path, monkeypatch):
+    """best.yml holds the trial's entry (its exploration fraction of its own budget) and its header
+    the command with the trial's seed and evaluations; that command's evaluations are the trial's."""
+    import numpy as np
+
+    monkeypatch.chdir(tmp_path)
+    # no fixed exploration_fraction: the search space draws it, a fraction of the trial's 200 steps
+    tiny = [t for t in TINY if not t.startswith("exploration")] + ["learning_starts:50"]
+    argv = [
+        "optimize",
+        "--algo",
+        "mqf",
+        "--env",
+        ENV,
+        "-n",
+        "200",
+        "--n-trials",
+        "2",
+        "--n-evaluations",
+        "2",
+        "--seed",
+        "0",
+        "--sampler",
+        "random",
+        "-f",
+        "logs",
+        "--hyperparams",
+        *tiny,
+    ]
+    assert main(argv) == 0
+    folder = search_folder("logs", "mqf", ENV, "study")
+    best_number = int(Path(folder / BEST_FILE).read_text().split("trial ", 1)[1].split(" ", 1)[0])
+    command = next(line for line in (folder / BEST_FILE).read_text().splitlines() if "sb3-mqf train" in line)
+    train = command.split("sb3-mqf ", 1)[1].split() + ["--verbose", "0", "-f", "retrain"]
+    assert "--seed" in train and "--eval-freq" in train
+    assert main(train) == 0
+    with (
+        np.load(folder / "trials" / f"trial_{best_number}" / "evaluations.npz") as trial,
+        np.load(Path("retrain") / "mqf" / f"{ENV}_1" / "evaluations.npz") as retrain,
+    ):
+        for key in ("timesteps", "results"):
+            assert np.array_equal(trial[key], retrain[key]), key

@@ -295,8 +295,10 @@ def cut_budget(hyperparams: dict[str, Any], cls: type, entry: Mapping[str, Any],
     A cut run is the full run stopped early: ``full_n_timesteps`` records the
     entry's budget, over which ``lin_`` schedules decay
     (:func:`algo_kwargs`), and ``exploration_fraction`` (the class default when
-    the entry has none) is rescaled by ``full / cut`` so that epsilon decays
-    over the same environment steps (it may exceed 1). A value of
+    the entry has none), a fraction of the entry's ``n_timesteps``, is rescaled by
+    ``n_timesteps / cut`` so that epsilon decays over the same environment steps (it may
+    exceed 1). An entry that states ``full_n_timesteps`` (``best.yml``) is itself a cut of
+    that budget: its fraction is of its own ``n_timesteps``, which it trains as it stands. A value of
     ``exploration_fraction`` given with ``--hyperparams`` (in ``given``) is a
     fraction of the cut budget and is kept as it is.
 
@@ -311,9 +313,11 @@ def cut_budget(hyperparams: dict[str, Any], cls: type, entry: Mapping[str, Any],
         return
     hyperparams["full_n_timesteps"] = full
     if "exploration_fraction" not in given:
+        # A fraction of the entry's own budget: the full one, or a cut's that an entry states
+        # (best.yml of a search records its trial's fraction of the trial's budget).
         fraction = hyperparams.get("exploration_fraction", _default(cls, "exploration_fraction"))
         if fraction is not None:
-            hyperparams["exploration_fraction"] = float(fraction) * full / cut
+            hyperparams["exploration_fraction"] = float(fraction) * int(entry["n_timesteps"]) / cut
 
 
 def rebudget(hyperparams: dict[str, Any], n_timesteps: int) -> None:

@@ -494,7 +494,11 @@ def write_best(study: Any, search: Search, path: Path) -> Any | None:
         f"# objective (mean {what} of the last {min(search.last_evaluations, search.n_evaluations)} greedy "
         "evaluations) "
         f"{best.value:.6g} after {entry['n_timesteps']} env steps, seed {best.user_attrs.get('seed')}.\n"
-        f"# Train it: sb3-mqf train --algo {search.algo} --env {search.env_id} --conf-file {path}\n"
+        f"# Train it as the trial trained (its seed, budget, schedules and evaluations):\n"
+        f"#   sb3-mqf train --algo {search.algo} --env {search.env_id} --conf-file {path} "
+        f"--seed {best.user_attrs.get('seed')} --eval-freq {search.eval_freq} --eval-episodes {search.eval_episodes}\n"
+        "# A longer run (-n N) keeps the schedules' lengths in env steps: epsilon decays over the\n"
+        "# trial's env steps, lin_ schedules over full_n_timesteps, as a cut of that run.\n"
     )
     text = header + yaml.safe_dump({search.env_id: entry}, sort_keys=False, default_flow_style=None)
     atomic_write(path, lambda tmp: tmp.write_text(text))
