@@ -539,3 +539,20 @@ def test_reproduction_plan_cells_are_valid_and_listed_seed_by_seed(tmp_path):
     (done / "final_evaluation.json").write_text("{}")
     relisted = cells_left()
     assert relisted == listed[1:]  # a collected cell is not run again
+
+
+def test_one_torch_thread_per_run_is_the_default_and_recorded(tmp_path, monkeypatch):
+    import torch
+
+    monkeypatch.chdir(tmp_path)
+    try:
+        assert main([*TRAIN, "-n", "100", "--seed", "0", "--hyperparams", *TINY]) == 0
+        assert (
+            yaml.safe_load(Path(f"logs/mqf/{ENV}_1/config.yml").read_text())["machine"]["torch_threads"] == 1
+        )
+        assert main([*TRAIN, "-n", "100", "--seed", "1", "--num-threads", "2", "--hyperparams", *TINY]) == 0
+        assert (
+            yaml.safe_load(Path(f"logs/mqf/{ENV}_2/config.yml").read_text())["machine"]["torch_threads"] == 2
+        )
+    finally:
+        torch.set_num_threads(1)

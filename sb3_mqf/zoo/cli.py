@@ -104,6 +104,13 @@ def _add_train(sub: Any) -> None:
     )
     p.add_argument("--device", default="auto", help="torch device (auto, cpu, cuda)")
     p.add_argument(
+        "--num-threads",
+        type=int,
+        default=1,
+        help="torch threads per run (default 1: at these network sizes more threads only wait on a busy "
+        "core, 8-12x slower; 0: torch's default); recorded in config.yml under machine",
+    )
+    p.add_argument(
         "--progress",
         action=argparse.BooleanOptionalAction,
         default=None,

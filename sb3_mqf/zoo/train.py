@@ -71,9 +71,10 @@ def _run_all(jobs: list[TrainJob], n_jobs: int, resume: bool) -> int:
     if n_jobs <= 1 or len(jobs) == 1:
         codes = [run_job(job, resume) for job in jobs]
         return max(codes, default=0)
-    threads = max(1, (os.cpu_count() or 1) // n_jobs)
     for job in jobs:
-        job.n_threads, job.progress = threads, False  # progress bars of parallel jobs would interleave
+        if job.n_threads is None:  # torch's default, shared out among the parallel jobs
+            job.n_threads = max(1, (os.cpu_count() or 1) // n_jobs)
+        job.progress = False  # progress bars of parallel jobs would interleave
     # spawn, not fork: forking a process that already ran torch can deadlock its thread pools.
     with ProcessPoolExecutor(max_workers=n_jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
         futures = [pool.submit(_run_in_worker, job, resume) for job in jobs]
@@ -104,8 +105,12 @@ def _run_all(jobs: list[TrainJob], n_jobs: int, resume: bool) -> int:
 def _job(args: Any, command: str, **run: Any) -> TrainJob:
     """A job of one run (``run``: its algo, env, seed, folder, hyperparameters and evaluation settings)
     with the options of this command line."""
+    threads = getattr(args, "num_threads", 1)
+    if threads < 0:
+        raise ZooError(f"--num-threads must be >= 0 (0: torch's default), got {threads}")
     return TrainJob(
         **run,
+        n_threads=threads or None,
         device=args.device,
         progress=args.progress,
         verbose=args.verbose,
