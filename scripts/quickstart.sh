@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The main job, small enough for a laptop (about 5 minutes on 2 cores): set up, train MQF on
+# The main job, small enough for a laptop (about 4 minutes on an idle 2-core machine): set up, train MQF on
 # LandmarkCapture-2A2L-v0 for two seeds in parallel (settings: scripts/quickstart.yml, the
 # paper's entry with a shorter warm-up and epsilon decay), evaluate each greedily over 100
 # episodes, print a per-seed table and the mean over seeds beside the paper, and plot the

@@ -1,4 +1,4 @@
-"""``sb3-mqf``: the experiment pipeline's command line (``train``, ``evaluate``, ``plot``, ``report``).
+"""sb3-mqf: the experiment pipeline's command line (train, evaluate, plot, report, optimize, sweep).
 
 Flags are named as rl-baselines3-zoo names them (``--algo``, ``--env``, ``-n``,
 ``--seed``, ``-f/--log-folder``, ``--hyperparams``, ``--conf-file``,
