@@ -157,19 +157,17 @@ class CriticLearningRate:
 # -- settings that would train on nonsense -------------------------------------------
 
 
-def check_max_grad_norm(max_grad_norm: float | None) -> None:
-    """Refuse a gradient-norm limit that is not a finite number > 0 (``None``: no clipping).
+def check_finite_positive(name: str, value: Any, optional: bool = False) -> None:
+    """Refuse a setting that is not a finite number > 0 (``None`` too, when ``optional``).
 
-    torch's ``clip_grad_norm_`` with a negative limit flips every gradient: gradient ascent.
+    A ``max_grad_norm`` below 0 makes torch's ``clip_grad_norm_`` flip every gradient (gradient
+    ascent); an infinite learning rate turns every weight into NaN.
     """
-    if max_grad_norm is not None and not (
-        isinstance(max_grad_norm, (int, float))
-        and not isinstance(max_grad_norm, bool)
-        and 0 < max_grad_norm < math.inf
-    ):
-        raise ValueError(
-            f"max_grad_norm={max_grad_norm!r} is out of range: expected None or a finite number > 0"
-        )
+    if optional and value is None:
+        return
+    if not (isinstance(value, (int, float)) and not isinstance(value, bool) and 0 < value < math.inf):
+        expected = "None or a finite number > 0" if optional else "a finite number > 0"
+        raise ValueError(f"{name}={value!r} is out of range: expected {expected}")
 
 
 def check_train_freq(train_freq: Any) -> None:
@@ -197,8 +195,8 @@ def check_optimizer(policy_kwargs: dict[str, Any] | None) -> None:
 
 def check_learning_rate(learning_rate: Any, name: str = "learning_rate") -> None:
     """Refuse a constant learning rate that is not a finite number > 0 (schedules are callables)."""
-    if isinstance(learning_rate, (int, float)) and not (0 < learning_rate < math.inf):
-        raise ValueError(f"{name}={learning_rate!r} is out of range: expected a finite number > 0")
+    if not callable(learning_rate):
+        check_finite_positive(name, learning_rate)
 
 
 def check_finite_loss(algorithm: Any, value: float, what: str = "loss") -> None:

@@ -44,8 +44,8 @@ from sb3_mqf.common.utils import (
     SameClassOnLoad,
     check_action_space,
     check_finite_loss,
+    check_finite_positive,
     check_learning_rate,
-    check_max_grad_norm,
     check_noise,
     check_off_policy_args,
     check_optimizer,
@@ -142,7 +142,7 @@ class MADDPG(SameClassOnLoad, BudgetChecks, CriticLearningRate, OffPolicyAlgorit
         check_learning_rate(learning_rate)
         if critic_learning_rate is not None:
             check_learning_rate(critic_learning_rate, "critic_learning_rate")
-        check_max_grad_norm(max_grad_norm)
+        check_finite_positive("max_grad_norm", max_grad_norm, optional=True)
         check_train_freq(train_freq)
         check_optimizer(policy_kwargs)
         env = resolve_env(env, self.layout, algo, seed)

@@ -15,7 +15,6 @@ saving) is shared.
 
 from __future__ import annotations
 
-import math
 from typing import Any, ClassVar, NamedTuple, TypeVar
 
 import numpy as np
@@ -35,8 +34,8 @@ from sb3_mqf.common.utils import (
     SameClassOnLoad,
     check_action_space,
     check_finite_loss,
+    check_finite_positive,
     check_learning_rate,
-    check_max_grad_norm,
     check_off_policy_args,
     check_optimizer,
     check_train_freq,
@@ -165,7 +164,7 @@ class QF(SameClassOnLoad, BudgetChecks, OffPolicyAlgorithm):
             raise ValueError(f"Unknown loss {loss!r}: valid losses are {', '.join(LOSSES)}")
         check_off_policy_args(buffer_size, learning_starts, batch_size, tau, gamma, gradient_steps)
         check_learning_rate(learning_rate)
-        check_max_grad_norm(max_grad_norm)
+        check_finite_positive("max_grad_norm", max_grad_norm, optional=True)
         check_train_freq(train_freq)
         check_optimizer(policy_kwargs)
         for name, value in (
@@ -178,16 +177,9 @@ class QF(SameClassOnLoad, BudgetChecks, OffPolicyAlgorithm):
             raise ValueError(
                 f"exploration_fraction={exploration_fraction!r} is out of range: expected a number >= 0"
             )
-        for name, value in (
-            ("reward_clip", reward_clip),
-            ("exploration_episode_power", exploration_episode_power),
-        ):
-            if value is not None and not (isinstance(value, (int, float)) and 0 < value < math.inf):
-                raise ValueError(f"{name}={value!r} is out of range: expected None or a finite number > 0")
-        if not (isinstance(stored_action_scale, (int, float)) and 0 < stored_action_scale < math.inf):
-            raise ValueError(
-                f"stored_action_scale={stored_action_scale!r} is out of range: expected a finite number > 0"
-            )
+        check_finite_positive("reward_clip", reward_clip, optional=True)
+        check_finite_positive("exploration_episode_power", exploration_episode_power, optional=True)
+        check_finite_positive("stored_action_scale", stored_action_scale)
         if warmup_policy not in WARMUP_POLICIES:
             raise ValueError(
                 f"Unknown warmup_policy {warmup_policy!r}: valid ones are {', '.join(WARMUP_POLICIES)}"

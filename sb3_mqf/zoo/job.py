@@ -299,9 +299,8 @@ def _train(job: TrainJob, resume: bool, model: Any, venv: Any, eval_env: Any) ->
     except OSError as exc:  # a full disk, a folder made read-only: resumable from the last checkpoint
         config["status"] = "stopped"
         config["stopped_by"] = " ".join(str(exc).split())
-        with contextlib.suppress(
-            OSError
-        ):  # the disk may still be full; a lock-less `running` reads as stopped
+        # The disk may still be full; then a lock-less `running` reads as stopped.
+        with contextlib.suppress(OSError):
             write_config(run_dir, config)
         raise
     except (RuntimeError, MemoryError) as exc:

@@ -60,7 +60,7 @@ def _run_in_worker(job: TrainJob, resume: bool) -> tuple[int, str | None]:
 
 
 def _status_of(run_dir: str) -> str:
-    """A run's ``status`` once its job has ended (``None`` before a config was written)."""
+    """A run's ``status`` once its job has ended, or why it has none."""
     try:
         return str(load_config(run_dir).get("status"))
     except ZooError:
