@@ -168,7 +168,7 @@ def _add_evaluate(sub: Any) -> None:
         "them to <run>/final_evaluation.json (used by `report`); those of --load-best and --load-checkpoint "
         "go to <run>/evaluation_<model>.json, which `report` does not read. --protocol authors plays the "
         "authors' walker test instead (one env copy, so one start per run; 10 episodes; fresh candidate "
-        "actions at every step) and writes <run>/final_evaluation_authors.json, which `report` does not read.",
+        "actions at every step) and writes <run>/final_evaluation_authors.json, which `report --protocol authors` reads.",
     )
     p.add_argument("run_dir", nargs="?", default=None, help="run folder (or --algo/--env/--exp-id)")
     p.add_argument("--algo", default=None)

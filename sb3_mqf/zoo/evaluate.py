@@ -20,7 +20,7 @@ Two protocols (``--protocol``, :data:`PROTOCOLS`):
   ``seed`` (one walker start per run), 10 episodes by default, greedy over a
   *fresh* candidate set at every step (no epsilon), torch's generator seeded
   with ``seed`` so the draws repeat; written to ``final_evaluation_authors.json``,
-  which ``report`` does not read. Methods without candidate sets (the DDPG
+  which ``report --protocol authors`` reads. Methods without candidate sets (the DDPG
   family) act as under ``starts``.
 
 Each file records the protocol, the env copies and the base seed they were

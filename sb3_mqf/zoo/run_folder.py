@@ -20,7 +20,7 @@ largest existing (``<env_id>`` as :func:`env_folder_name` writes it: ``:`` of a
     final_evaluation.json  written by ``sb3-mqf evaluate`` of the final model (``report`` reads it)
     evaluation_<model>.json  ``evaluate --load-best`` / ``--load-checkpoint`` (``report`` does not)
     final_evaluation_authors.json  ``evaluate --protocol authors`` (and ``evaluation_<model>_authors.json``;
-                           ``report`` does not read them)
+                           ``report --protocol authors`` reads the first)
     tb/                    TensorBoard events (with bare -tb)
 
 Files that a kill could leave half-written go through :func:`atomic_write`;
@@ -126,8 +126,8 @@ def evaluation_file(model: str, env_id: str, protocol: str = "starts") -> str:
     model (``best_model.zip``, ``rl_model_<N>_steps.zip``) to
     ``evaluation_<stem>.json``, which ``report`` does not read. Any protocol but
     the default ``starts`` adds ``_<protocol>`` to the stem
-    (``final_evaluation_authors.json``), so a run keeps both and ``report`` reads
-    the default one only.
+    (``final_evaluation_authors.json``), so a run keeps both; ``report`` reads the
+    default one, ``report --protocol authors`` the other.
     """
     final = model in (model_file(env_id), CHECKPOINT)
     stem = Path(FINAL_EVALUATION).stem if final else f"evaluation_{Path(model).stem}"
