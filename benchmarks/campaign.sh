@@ -6,6 +6,11 @@
 #   benchmarks/campaign.sh TIER... [--only ENV_ID]    e.g. benchmarks/campaign.sh 1 --only LandmarkCapture-2A2L-v0
 #   benchmarks/campaign.sh --list TIER...              the cells left, without running them
 #
+# Nice values order processes of different sessions only without autogroup scheduling (on by
+# default on many Linux distributions): with it every session gets an equal share of the cores,
+# so work started in another session, even under nice 19, takes half of them from the runs.
+# `sysctl kernel.sched_autogroup_enabled=0` (as root) turns it off; the campaign warns when it is on.
+#
 # Within a plan line the seeds are interleaved across methods (seed 0 of each, then seed 1,
 # ...), so a campaign stopped early has balanced seeds. Each cell is
 # benchmarks/reproduce_cell.sh (COMMIT=1 commits its results as it finishes). Then
@@ -23,7 +28,7 @@ while [ $# -gt 0 ]; do
   esac
   shift
 done
-[ ${#tiers[@]} -gt 0 ] || { sed -n 2,13p "$0"; exit 2; }
+[ ${#tiers[@]} -gt 0 ] || { sed -n 2,18p "$0"; exit 2; }
 cells() {
   grep -v '^\s*#' benchmarks/reproduction_plan.txt | while read -r tier env budget seeds algos; do
     [ -n "$tier" ] || continue
@@ -38,4 +43,8 @@ cells() {
   done
 }
 if [ $list = 1 ]; then cells; exit 0; fi
+if [ "$(cat /proc/sys/kernel/sched_autogroup_enabled 2>/dev/null)" = 1 ]; then
+  echo "campaign: autogroup scheduling is on, so other sessions' work takes cores from these runs" \
+    "whatever its nice value; as root: sysctl kernel.sched_autogroup_enabled=0" >&2
+fi
 cells | nice xargs -P "${JOBS:-2}" -L 1 benchmarks/reproduce_cell.sh
