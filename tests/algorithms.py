@@ -60,17 +60,22 @@ CASES = [
         dict(policy_kwargs=dict(n_critics=2, basis="legendre", rank=3)),
         episode_length=200,
     ),
-    Case("iqf", IQF, LANDMARKS, "agents", dict(share_parameters=False)),
+    Case("iqf", IQF, LANDMARKS, "agents"),  # one coefficient network per agent
     Case("cqf", CQF, LANDMARKS, "central"),
     Case("mqf", MQF, LANDMARKS, "agents"),
     Case(
-        "mqf_qmix_twin",
+        "mqf_qmix_twin_shared",
         MQF,
         LANDMARKS,
         "agents",
-        dict(mixer="qmix", agent_id=True, policy_kwargs=dict(n_critics=2, basis="fourier")),
+        dict(
+            mixer="qmix",
+            share_parameters=True,
+            agent_id=True,
+            policy_kwargs=dict(n_critics=2, basis="fourier"),
+        ),
     ),
-    Case("mqf_spread", MQF, spread, "agents", dict(share_parameters=False), episode_length=25),
+    Case("mqf_spread", MQF, spread, "agents", episode_length=25),
     Case("iddpg", IDDPG, LANDMARKS, "agents"),  # one actor and critic per agent
     Case("iddpg_shared", IDDPG, LANDMARKS, "agents", dict(share_parameters=True)),
     Case("cddpg", CDDPG, LANDMARKS, "central"),

@@ -65,6 +65,7 @@ def test_iqf_learns_from_own_rewards():
         batch_size=64,
         exploration_fraction=0.3,
         exploration_final_eps=0.1,
+        share_parameters=True,  # one network for both agents, told apart by their ids
         agent_id=True,
         policy_kwargs=dict(net_arch=[64, 64]),
         seed=0,

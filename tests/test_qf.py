@@ -112,9 +112,9 @@ def test_separate_agent_networks_differ_and_agent_id_is_used():
     obs = th.rand(3, 1, 3).expand(3, 2, 3)  # both agents see the same observation
     separate = make_policy(n_agents=2, share_parameters=False).coefficients(obs)
     assert not th.allclose(separate[:, :, 0], separate[:, :, 1])
-    shared = make_policy(n_agents=2).coefficients(obs)
+    shared = make_policy(n_agents=2, share_parameters=True).coefficients(obs)
     assert th.allclose(shared[:, :, 0], shared[:, :, 1])
-    with_id = make_policy(n_agents=2, agent_id=True).coefficients(obs)
+    with_id = make_policy(n_agents=2, share_parameters=True, agent_id=True).coefficients(obs)
     assert not th.allclose(with_id[:, :, 0], with_id[:, :, 1])
 
 

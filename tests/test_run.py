@@ -1,14 +1,19 @@
-"""Every algorithm runs as an SB3 algorithm: ``"MlpPolicy"``, timestep counting, callbacks,
-progress bar, team episode statistics and the logger's training keys."""
+"""Every algorithm runs as an SB3 algorithm: ``"MlpPolicy"`` as its alias table and package name it,
+one network per agent by default, timestep counting, callbacks, progress bar, team episode
+statistics and the logger's training keys."""
 
 from __future__ import annotations
+
+import importlib
+import inspect
 
 import pytest
 from algorithms import CASE_IDS, CASES, LANDMARKS
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import configure
 
-from sb3_mqf import MADDPG
+from sb3_mqf import FACMAC, IDDPG, IQF, MADDPG, MATD3, MQF
+from sb3_mqf.ddpg import DDPGPolicy
 
 #: Keys each family writes at every update, besides SB3's own.
 TRAIN_KEYS = {
@@ -25,6 +30,23 @@ class CountSteps(BaseCallback):
     def _on_step(self) -> bool:
         self.calls += 1
         return True
+
+
+@pytest.mark.parametrize("cls", [IQF, MQF, IDDPG, MADDPG, MATD3, FACMAC])
+def test_one_network_per_agent_by_default(cls):
+    assert inspect.signature(cls).parameters["share_parameters"].default is False
+
+
+@pytest.mark.parametrize("case", CASES, ids=CASE_IDS)
+def test_mlp_policy_is_the_alias_tables_and_the_package_exports_it(case):
+    model = case.make_model(case.make_env(n_envs=1))
+    if case.cls is IDDPG and model.share_parameters:
+        assert type(model.policy) is DDPGPolicy  # share_parameters=True: SB3's DDPG as is
+    else:
+        assert type(model.policy) is case.cls.policy_aliases["MlpPolicy"]
+    package = importlib.import_module(case.cls.__module__.rpartition(".")[0])
+    assert set(case.cls.policy_aliases) <= set(package.__all__)
+    assert set(case.cls.policy_aliases.values()) <= {getattr(package, name) for name in package.__all__}
 
 
 @pytest.mark.parametrize("case", CASES, ids=CASE_IDS)

@@ -48,14 +48,15 @@ from sb3_mqf.common.utils import (
     make_action_noise,
     require_agents_layout,
 )
-from sb3_mqf.ddpg.policies import DDPGPolicy, PerAgentDDPGPolicy
+from sb3_mqf.ddpg.policies import DDPGPolicy, MlpPolicy, PerAgentDDPGPolicy
 from sb3_mqf.envs.env_util import resolve_env
 
 
 class _LayoutDDPG(SameClassOnLoad, BudgetChecks, CriticLearningRate, DDPG):
     """SB3's DDPG on one multi-agent layout, with the paper's defaults and a separate critic learning rate.
 
-    :param policy: ``"MlpPolicy"`` (:class:`DDPGPolicy`) or a ``TD3Policy`` subclass
+    :param policy: ``"MlpPolicy"`` (see ``policy_aliases``; CDDPG's is :class:`DDPGPolicy`) or a
+        ``TD3Policy`` subclass
     :param env: a VecEnv of this class's ``layout`` or a scenario id (built with one copy)
     :param learning_rate: actor learning rate (paper: 2.5e-5)
     :param critic_learning_rate: critic learning rate (paper: 2.5e-4, ten times the
@@ -88,7 +89,7 @@ class _LayoutDDPG(SameClassOnLoad, BudgetChecks, CriticLearningRate, DDPG):
 
     layout: ClassVar[str]
     paper_train_freq: ClassVar[int]
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": DDPGPolicy}
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy}
 
     def __init__(
         self,
@@ -176,6 +177,9 @@ class IDDPG(_LayoutDDPG):
     Takes :class:`_LayoutDDPG`'s arguments, whose defaults are the paper's 2A2L / 5A5L
     values (``train_freq`` 50, the paper's ``steps_per_update``), plus:
 
+    :param policy: ``"MlpPolicy"`` (:class:`~sb3_mqf.ddpg.policies.PerAgentDDPGPolicy`, or
+        :class:`~sb3_mqf.ddpg.policies.DDPGPolicy` with ``share_parameters=True``) or a
+        ``TD3Policy`` subclass
     :param share_parameters: what ``"MlpPolicy"`` builds.
 
         - ``False`` (default, the paper's setting and its reference code's): one actor
@@ -206,6 +210,7 @@ class IDDPG(_LayoutDDPG):
 
     layout = "agents"
     paper_train_freq = 50
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": PerAgentDDPGPolicy}
 
     def __init__(
         self,
@@ -236,9 +241,10 @@ class IDDPG(_LayoutDDPG):
     ) -> None:
         algo = type(self).__name__
         env = resolve_env(env, self.layout, algo, seed)
-        if policy == "MlpPolicy" and not share_parameters:
-            policy = PerAgentDDPGPolicy
-        per_agent = isinstance(policy, type) and issubclass(policy, PerAgentDDPGPolicy)
+        if policy == "MlpPolicy" and share_parameters:
+            policy = DDPGPolicy  # SB3's DDPG as is
+        policy_class = self.policy_aliases.get(policy, policy) if isinstance(policy, str) else policy
+        per_agent = isinstance(policy_class, type) and issubclass(policy_class, PerAgentDDPGPolicy)
         if per_agent:
             if replay_buffer_class is None:
                 replay_buffer_class = AgentRowsReplayBuffer

@@ -217,4 +217,5 @@ class PerAgentDDPGPolicy(DDPGPolicy):
         return data
 
 
+#: CDDPG's ``"MlpPolicy"``; IDDPG's is :class:`PerAgentDDPGPolicy` (``DDPGPolicy`` with ``share_parameters=True``)
 MlpPolicy = DDPGPolicy

@@ -35,7 +35,7 @@ from torch.nn import functional as F
 from sb3_mqf.common.buffers import JointReplayBufferSamples
 from sb3_mqf.common.torch_layers import clip_grad_norm_per_member
 from sb3_mqf.common.utils import check_finite_loss
-from sb3_mqf.facmac.policies import FACMACPolicy
+from sb3_mqf.facmac.policies import FACMACPolicy, MlpPolicy
 from sb3_mqf.maddpg.maddpg import MADDPG
 
 
@@ -64,7 +64,8 @@ class FACMAC(MADDPG):
     :param noise_type: ``"normal"`` (Gaussian, FACMAC's), ``"ornstein-uhlenbeck"`` or ``None``
         (no noise), used only when ``action_noise`` is ``None``
     :param noise_std: standard deviation of the default noise in the scaled ``[-1, 1]`` space
-    :param share_parameters: one actor and one critic for all agents, or one each
+    :param share_parameters: one actor and one critic for all agents, or one of each per agent
+        (``False``, the default)
     :param agent_id: append a one-hot agent id to each actor's observation
     :param max_grad_norm: clip each agent's actor and critic gradient norm, and the mixer's,
         to this value (FACMAC: 0.5); ``None``: no clipping
@@ -83,7 +84,7 @@ class FACMAC(MADDPG):
     (:func:`~sb3_mqf.common.utils.indices_per_copy`).
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": FACMACPolicy}
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy}
     policy: FACMACPolicy
 
     def __init__(

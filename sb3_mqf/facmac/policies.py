@@ -45,6 +45,7 @@ class FACMACPolicy(ActorCriticAgentsPolicy):
     :param n_agents: agents of one copy; observations arrive ``n_agents`` rows at a time
     :param share_parameters: one actor and one critic for all agents (the critic is then
         told whose value it estimates by a one-hot agent id), or one of each per agent
+        (``False``, the default)
     :param agent_id: append a one-hot agent id to each actor's observation
     :param mixer: ``"qmix"`` (monotonic, state-conditioned) or ``"vdn"`` (sum)
     :param mixer_kwargs: mixer options (``embed_dim``, ``hypernet_embed`` for QMIX)

@@ -6,9 +6,9 @@ update is QF's, for every agent at once::
     y_i = r_i + gamma * (1 - terminal) * max_{a' in A'} Q_i_target(s'_i, a')
 
 Samples are joint transitions (:class:`~sb3_mqf.common.buffers.JointReplayBuffer`),
-so one coefficient network per agent (``share_parameters=False``, the paper's
-setting) sees its own agent's rows; with shared parameters all agents train one
-network, optionally told apart by a one-hot id.
+so one coefficient network per agent (the default, the paper's setting) sees its
+own agent's rows; with ``share_parameters=True`` all agents train one network,
+optionally told apart by a one-hot id.
 """
 
 from __future__ import annotations
@@ -32,7 +32,8 @@ class IQF(QF):
     Takes QF's arguments (see :class:`~sb3_mqf.qf.qf.QF`) plus:
 
     :param env: an agents-layout VecEnv (``make_vec_env(id, layout="agents")``) or a scenario id
-    :param share_parameters: one coefficient network for all agents (default), or one per agent
+    :param share_parameters: one coefficient network for all agents, or one per agent (``False``,
+        the default: the paper's setting)
     :param agent_id: append a one-hot agent id to each agent's observation
     :param target_update_interval: ``None``: soft updates; an int: copy the online networks onto
         the targets every that many VecEnv steps, i.e. environment steps of each copy
@@ -63,7 +64,7 @@ class IQF(QF):
         gradient_steps: int = 1,
         action_noise: ActionNoise | None = None,
         replay_buffer_kwargs: dict[str, Any] | None = None,
-        share_parameters: bool = True,
+        share_parameters: bool = False,
         agent_id: bool = False,
         exploration_fraction: float = 0.1,
         exploration_initial_eps: float = 1.0,

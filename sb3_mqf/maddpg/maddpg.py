@@ -54,7 +54,7 @@ from sb3_mqf.common.utils import (
     require_agents_layout,
 )
 from sb3_mqf.envs.env_util import resolve_env
-from sb3_mqf.maddpg.policies import MADDPGPolicy
+from sb3_mqf.maddpg.policies import MADDPGPolicy, MlpPolicy
 
 SelfMADDPG = TypeVar("SelfMADDPG", bound="MADDPG")
 
@@ -83,7 +83,8 @@ class MADDPG(SameClassOnLoad, BudgetChecks, CriticLearningRate, OffPolicyAlgorit
         or ``None`` (no noise), used only when ``action_noise`` is ``None``
     :param noise_std: standard deviation of the default noise in the scaled ``[-1, 1]`` space
     :param reward: ``"individual"`` (MADDPG-Ind) or ``"team"`` (MADDPG-Team)
-    :param share_parameters: one actor and one critic for all agents, or one each (paper)
+    :param share_parameters: one actor and one critic for all agents, or one of each per agent
+        (``False``, the default: the paper's setting)
     :param agent_id: append a one-hot agent id to each actor's observation
     :param max_grad_norm: clip each agent's actor and critic gradient norm to this value
         (the reference MADDPG trainer clips at 0.5); ``None``: no clipping
@@ -100,7 +101,7 @@ class MADDPG(SameClassOnLoad, BudgetChecks, CriticLearningRate, OffPolicyAlgorit
     (:func:`~sb3_mqf.common.utils.indices_per_copy`).
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MADDPGPolicy}
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy}
     policy: MADDPGPolicy
     replay_buffer: JointReplayBuffer
     layout = "agents"

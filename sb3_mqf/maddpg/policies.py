@@ -56,7 +56,7 @@ class ActorCriticAgentsPolicy(AgentsPolicy):
     :param n_agents: agents of one copy; observations arrive ``n_agents`` rows at a time
     :param share_parameters: one actor and one critic for all agents (the critic is then
         told whose value it estimates by a one-hot agent id), or one of each per agent
-        (``False``, the paper's MADDPG)
+        (``False``, the default: the paper's setting)
     :param agent_id: append a one-hot agent id to each actor's observation (lets shared
         actors behave differently)
     :param n_critics: critics per agent (MADDPG: 1; MATD3's twin critics: 2)

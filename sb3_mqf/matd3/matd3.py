@@ -30,7 +30,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 
 from sb3_mqf.maddpg.maddpg import MADDPG
-from sb3_mqf.matd3.policies import MATD3Policy
+from sb3_mqf.matd3.policies import MATD3Policy, MlpPolicy
 
 
 class MATD3(MADDPG):
@@ -54,7 +54,8 @@ class MATD3(MADDPG):
         used only when ``action_noise`` is ``None``
     :param noise_std: standard deviation of the default exploration noise in the scaled ``[-1, 1]`` space
     :param reward: ``"individual"`` (MATD3-Ind) or ``"team"`` (MATD3-Team)
-    :param share_parameters: one actor and one set of critics for all agents, or one each
+    :param share_parameters: one actor and one set of critics for all agents, or one of each
+        per agent (``False``, the default)
     :param agent_id: append a one-hot agent id to each actor's observation
     :param max_grad_norm: clip each agent's actor and each critic's gradient norm to this value;
         ``None``: no clipping
@@ -76,7 +77,7 @@ class MATD3(MADDPG):
     (:func:`~sb3_mqf.common.utils.indices_per_copy`).
     """
 
-    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MATD3Policy}
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MlpPolicy}
     policy: MATD3Policy
 
     def __init__(

@@ -1,4 +1,4 @@
 from sb3_mqf.mqf.mqf import MQF
-from sb3_mqf.mqf.policies import MixedQFunctionalPolicy, MlpMixedQFunctional
+from sb3_mqf.mqf.policies import MixedQFunctionalPolicy, MlpMixedQFunctional, MlpPolicy, MlpQFunctional
 
-__all__ = ["MQF", "MixedQFunctionalPolicy", "MlpMixedQFunctional"]
+__all__ = ["MQF", "MixedQFunctionalPolicy", "MlpMixedQFunctional", "MlpPolicy", "MlpQFunctional"]

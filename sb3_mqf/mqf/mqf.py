@@ -24,7 +24,7 @@ from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.common.utils import polyak_update
 
 from sb3_mqf.iqf.iqf import IQF
-from sb3_mqf.mqf.policies import MixedQFunctionalPolicy, MlpMixedQFunctional
+from sb3_mqf.mqf.policies import MixedQFunctionalPolicy, MlpMixedQFunctional, MlpPolicy, MlpQFunctional
 from sb3_mqf.qf.qf import AgentBatch
 
 #: how a row's agents' terminal flags make the mixed target's flag
@@ -69,7 +69,8 @@ class MQF(IQF):
     :param train_freq: update the model every ``train_freq`` environment steps
     :param gradient_steps: gradient steps per update
     :param action_noise: SB3 action noise added to each agent's greedy action in the scaled space
-    :param share_parameters: one coefficient network for all agents (default), or one per agent
+    :param share_parameters: one coefficient network for all agents, or one per agent (``False``,
+        the default: the paper's setting)
     :param agent_id: append a one-hot agent id to each agent's observation
     :param exploration_fraction: fraction of training over which epsilon decays linearly
     :param exploration_initial_eps: initial probability of a uniformly random action, per agent
@@ -87,9 +88,9 @@ class MQF(IQF):
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
-        "MlpQFunctional": MlpMixedQFunctional,
+        "MlpQFunctional": MlpQFunctional,
         "MlpMixedQFunctional": MlpMixedQFunctional,
-        "MlpPolicy": MlpMixedQFunctional,
+        "MlpPolicy": MlpPolicy,
     }
     policy: MixedQFunctionalPolicy
 
@@ -113,7 +114,7 @@ class MQF(IQF):
         gradient_steps: int = 1,
         action_noise: ActionNoise | None = None,
         replay_buffer_kwargs: dict[str, Any] | None = None,
-        share_parameters: bool = True,
+        share_parameters: bool = False,
         agent_id: bool = False,
         exploration_fraction: float = 0.1,
         exploration_initial_eps: float = 1.0,

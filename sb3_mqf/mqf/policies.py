@@ -105,3 +105,5 @@ class MixedQFunctionalPolicy(QFunctionalPolicy):
 
 
 MlpMixedQFunctional = MixedQFunctionalPolicy
+MlpQFunctional = MixedQFunctionalPolicy
+MlpPolicy = MixedQFunctionalPolicy

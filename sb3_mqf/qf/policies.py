@@ -50,7 +50,8 @@ class QFunctionalPolicy(AgentsPolicy):
     :param n_critics: number of coefficient networks per agent; with 2, the min over
         them is used for acting and targets (TD3-style twin estimates)
     :param n_agents: agents whose observations arrive together (1 for QF and CQF)
-    :param share_parameters: one coefficient network for all agents, or one each
+    :param share_parameters: one coefficient network for all agents, or one per agent (``False``,
+        the default)
     :param agent_id: append a one-hot agent id to each agent's observation (useful with
         shared parameters, so agents can still behave differently)
     :param optimizer_class: optimizer class
@@ -72,7 +73,7 @@ class QFunctionalPolicy(AgentsPolicy):
         values_per_block: int | None = DEFAULT_VALUES_PER_BLOCK,
         n_critics: int = 1,
         n_agents: int = 1,
-        share_parameters: bool = True,
+        share_parameters: bool = False,
         agent_id: bool = False,
         optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
         optimizer_kwargs: dict[str, Any] | None = None,

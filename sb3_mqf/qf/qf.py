@@ -40,7 +40,7 @@ from sb3_mqf.common.utils import (
     check_optimizer,
     check_train_freq,
 )
-from sb3_mqf.qf.policies import MlpQFunctional, QFunctionalPolicy
+from sb3_mqf.qf.policies import MlpPolicy, MlpQFunctional, QFunctionalPolicy
 
 SelfQF = TypeVar("SelfQF", bound="QF")
 
@@ -119,7 +119,7 @@ class QF(SameClassOnLoad, BudgetChecks, OffPolicyAlgorithm):
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
         "MlpQFunctional": MlpQFunctional,
-        "MlpPolicy": MlpQFunctional,
+        "MlpPolicy": MlpPolicy,
     }
     policy: QFunctionalPolicy
     exploration_schedule: Schedule
