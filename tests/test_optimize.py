@@ -18,9 +18,11 @@ from test_zoo import TINY as TINY_MQF  # noqa: E402
 
 from sb3_mqf.zoo.cli import build_parser, main  # noqa: E402
 from sb3_mqf.zoo.hyperparams import load_entry, parse_overrides  # noqa: E402
-from sb3_mqf.zoo.optimize import BEST_FILE, STUDY_FILE, TRIALS_FILE, optimize_command, search_folder  # noqa: E402
+from sb3_mqf.zoo.optimize import optimize_command  # noqa: E402
 from sb3_mqf.zoo.safe_eval import safe_eval  # noqa: E402
+from sb3_mqf.zoo.search_files import BEST_FILE, TRIALS_FILE, search_folder  # noqa: E402
 from sb3_mqf.zoo.search_spaces import fixed_keys, render, sample  # noqa: E402
+from sb3_mqf.zoo.study import STUDY_FILE, storage_lock_folder  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The tiny MQF of test_zoo.py, with VDN so that no trial builds a QMIX mixer.
@@ -188,14 +190,12 @@ def test_search_space_keeps_fixed_keys_and_renders_readable_policy_kwargs():
 def test_workers_of_one_storage_file_create_it_under_one_lock(tmp_path):
     """Searches with other study names share a storage file: its tables are created under a lock
     beside the file, not in each search's folder (two creations at once fail with 'already exists')."""
-    from sb3_mqf.zoo.optimize import _storage_lock_folder
-
     folder = tmp_path / "logs" / "optimize" / "s"
-    assert _storage_lock_folder(None, folder) == folder
-    assert _storage_lock_folder(f"sqlite:///{tmp_path}/db/x.db", folder) == tmp_path / "db"
-    assert _storage_lock_folder(f"{tmp_path}/j.log", folder) == tmp_path
-    assert _storage_lock_folder(f"journal:{tmp_path}/j/x", folder) == tmp_path / "j"
-    assert _storage_lock_folder("postgresql://host/db", folder) == folder
+    assert storage_lock_folder(None, folder) == folder
+    assert storage_lock_folder(f"sqlite:///{tmp_path}/db/x.db", folder) == tmp_path / "db"
+    assert storage_lock_folder(f"{tmp_path}/j.log", folder) == tmp_path
+    assert storage_lock_folder(f"journal:{tmp_path}/j/x", folder) == tmp_path / "j"
+    assert storage_lock_folder("postgresql://host/db", folder) == folder
     storage = f"sqlite:///{tmp_path / 'one.db'}"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     command = [sys.executable, "-m", "sb3_mqf.zoo", *OPTIMIZE, "--n-trials", "1", "--storage", storage]
@@ -217,11 +217,9 @@ def test_workers_of_one_storage_file_create_it_under_one_lock(tmp_path):
 
 
 def test_a_storage_spec_that_is_no_file_locks_in_the_search_folder(tmp_path):
-    from sb3_mqf.zoo.optimize import _storage_lock_folder
-
     folder = tmp_path / "search"
-    assert _storage_lock_folder("not-a-storage", folder) == folder
-    assert _storage_lock_folder("study.db", folder) == Path(".")
+    assert storage_lock_folder("not-a-storage", folder) == folder
+    assert storage_lock_folder("study.db", folder) == Path(".")
 
 
 def test_training_from_best_yml_repeats_the_winning_trial_bit_for_bit(tmp_path, monkeypatch):

@@ -25,7 +25,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from sb3_mqf.zoo.errors import DamagedFileError, ZooError
+from sb3_mqf.zoo.errors import DamagedFileError, ZooError, one_line
 from sb3_mqf.zoo.replay_buffer import buffer_steps, load_replay_buffer, save_replay_buffer
 from sb3_mqf.zoo.run_folder import (
     CHECKPOINT,
@@ -73,9 +73,9 @@ def load_algorithm(cls: type, path: str | Path, advice: str = "", **kwargs: Any)
         if "spaces do not match" in str(exc):  # an intact model, an env of other spaces
             raise ZooError(
                 f"{path} was trained on an env of other spaces than the one the run's config.yml builds "
-                f"({_reason(exc)}): the config names another env or other env_kwargs than the model's"
+                f"({one_line(exc)}): the config names another env or other env_kwargs than the model's"
             ) from None
-        raise DamagedFileError(path, _reason(exc), advice) from None
+        raise DamagedFileError(path, one_line(exc), advice) from None
 
 
 def checkpoint_steps(path: str | Path) -> int:
@@ -91,12 +91,7 @@ def checkpoint_steps(path: str | Path) -> int:
     except (KeyboardInterrupt, MemoryError):
         raise
     except Exception as exc:
-        raise DamagedFileError(path, _reason(exc)) from None
-
-
-def _reason(exc: BaseException) -> str:
-    text = " ".join(str(exc).split())
-    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+        raise DamagedFileError(path, one_line(exc)) from None
 
 
 def save_checkpoint(
@@ -211,7 +206,7 @@ def _restore_buffer(model: Any, path: Path) -> None:
     except (KeyboardInterrupt, MemoryError):
         raise
     except Exception as exc:
-        raise DamagedFileError(path, _reason(exc)) from None
+        raise DamagedFileError(path, one_line(exc)) from None
 
 
 def load_for_resume(

@@ -16,7 +16,7 @@ import importlib
 from collections.abc import Callable
 from typing import Any
 
-from sb3_mqf.zoo.errors import ZooError
+from sb3_mqf.zoo.errors import ZooError, one_line
 
 __all__ = [
     "TRUSTED_PACKAGES",
@@ -66,7 +66,7 @@ def load_env_factory(env_id: str) -> Callable[..., Any]:
         missing = exc.name or module_name
         raise ZooError(f"--env {env_id!r}: no module named {missing!r} (is its package installed?)") from None
     except Exception as exc:  # the module's own code failed
-        raise ZooError(f"--env {env_id!r}: importing {module_name} failed: {_reason(exc)}") from None
+        raise ZooError(f"--env {env_id!r}: importing {module_name} failed: {one_line(exc)}") from None
     obj: Any = module
     for part in attr.split("."):
         if not hasattr(obj, part):
@@ -90,7 +90,7 @@ def checked_factory(env_id: str) -> Callable[..., Any]:
         try:
             env = factory(**kwargs)
         except Exception as exc:  # the env's own constructor refused its kwargs
-            raise ZooError(f"cannot build {env_id!r} with env_kwargs {kwargs}: {_reason(exc)}") from None
+            raise ZooError(f"cannot build {env_id!r} with env_kwargs {kwargs}: {one_line(exc)}") from None
         if not isinstance(env, ParallelEnv):
             raise ZooError(
                 f"--env {env_id!r} returned a {type(env).__name__}, not a PettingZoo ParallelEnv "
@@ -129,8 +129,3 @@ def check_env_id(env_id: str, layout: str, algo: str) -> None:
             f"unknown env id {env_id!r}; valid env ids for {algo}: {', '.join(ENV_IDS)}, "
             f"or a PettingZoo env as module:callable ({_EXAMPLE})"
         )
-
-
-def _reason(exc: BaseException) -> str:
-    text = " ".join(str(exc).split())[:300]
-    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__

@@ -12,7 +12,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["DamagedFileError", "RunFailedError", "ZooError"]
+__all__ = ["DamagedFileError", "RunFailedError", "ZooError", "one_line"]
+
+#: the longest message :func:`one_line` keeps of an exception
+MESSAGE_CHARS = 300
 
 
 class ZooError(Exception):
@@ -41,3 +44,16 @@ class DamagedFileError(ZooError):
     def with_advice(self, advice: str) -> DamagedFileError:
         """The same damage with other advice."""
         return DamagedFileError(self.path, self.reason, advice)
+
+
+def one_line(exc: BaseException) -> str:
+    """``exc`` for a one-line message: ``Type: message``, whitespace collapsed and the message cut
+    at ``MESSAGE_CHARS``; a :class:`ZooError` is its message alone, already written for the user.
+
+    Libraries' errors (SB3's, Optuna's, a database driver's, an env's) span lines and their type
+    often says more than their text (``KeyError: 'x'``).
+    """
+    text = " ".join(str(exc).split())[:MESSAGE_CHARS]
+    if isinstance(exc, ZooError):
+        return text or type(exc).__name__
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__

@@ -27,234 +27,55 @@ search. Every worker writes into its search folder, when it ends:
     Optuna's plots (:mod:`optuna.visualization.matplotlib`);
 ``trials/trial_<n>/``
     each trial's evaluations (``evaluations.csv`` / ``.npz``, as in a run folder).
+
+This module runs the trials; the study's storage, sampler and pruner are
+:mod:`sb3_mqf.zoo.study`'s, the files :mod:`sb3_mqf.zoo.search_files`' and the
+trial's evaluation callback :mod:`sb3_mqf.zoo.trial_callback`'s.
 """
 
 from __future__ import annotations
 
-import contextlib
-import csv
-import importlib.util
 import math
 import os
 import random
 import sys
-import warnings
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from sb3_mqf.zoo.algos import get_algo
 from sb3_mqf.zoo.build import EVAL_SEED_OFFSET, build_model, make_envs, memory_error, prepare
-from sb3_mqf.zoo.callbacks import GreedyEvalCallback, collect_episodes
-from sb3_mqf.zoo.errors import ZooError
+from sb3_mqf.zoo.callbacks import collect_episodes
+from sb3_mqf.zoo.errors import ZooError, one_line
 from sb3_mqf.zoo.hyperparams import parse_overrides, validate_keys
 from sb3_mqf.zoo.job import INTERRUPTED
 from sb3_mqf.zoo.random_policy import UniformRandomPolicy
-from sb3_mqf.zoo.run_folder import atomic_write, env_folder_name
+from sb3_mqf.zoo.search_files import (
+    BEST_FILE,
+    TRIALS_FILE,
+    print_table,
+    search_folder,
+    write_best,
+    write_plots,
+    write_trials,
+)
 from sb3_mqf.zoo.search_spaces import fixed_keys, sample
+from sb3_mqf.zoo.study import (
+    PRUNERS,
+    SAMPLERS,
+    creation_lock,
+    import_optuna,
+    make_pruner,
+    make_sampler,
+    open_storage,
+    storage_lock_folder,
+)
+from sb3_mqf.zoo.trial_callback import MetricMissingError, TrialEvalCallback
 
-__all__ = [
-    "BEST_FILE",
-    "PLOTS",
-    "PRUNERS",
-    "SAMPLERS",
-    "STUDY_FILE",
-    "TRIALS_FILE",
-    "Search",
-    "make_pruner",
-    "make_sampler",
-    "open_storage",
-    "optimize_command",
-    "run_search",
-    "search_folder",
-]
-
-SAMPLERS = ("tpe", "random", "cmaes")
-PRUNERS = ("median", "halving", "none")
-#: The files of a search folder.
-STUDY_FILE = "study.db"
-BEST_FILE = "best.yml"
-TRIALS_FILE = "trials.csv"
-PLOTS = ("optimization_history", "param_importances", "intermediate_values")
-
-
-def _optuna() -> Any:
-    if importlib.util.find_spec("optuna") is None:
-        raise ZooError("optimize needs Optuna, which is not installed: pip install -e '.[optuna]'")
-    import optuna
-
-    return optuna
-
-
-def _one_line(exc: BaseException) -> str:
-    text = " ".join(str(exc).split()) or type(exc).__name__
-    return text[:300]
-
-
-def search_folder(log_folder: str | Path, algo: str, env_id: str, study_name: str) -> Path:
-    """``<log_folder>/optimize/<algo>_<env>_<study>/``: the search's files (and its default storage)."""
-    return Path(log_folder) / "optimize" / f"{algo}_{env_folder_name(env_id)}_{env_folder_name(study_name)}"
-
-
-# ---------------------------------------------------------------------------
-# storage, sampler, pruner
-# ---------------------------------------------------------------------------
-
-
-def open_storage(spec: str | None, folder: str | Path) -> Any:
-    """The Optuna storage of ``--storage``.
-
-    :param spec: ``None`` (``<folder>/study.db``), an RDB URL (``sqlite:///x.db``,
-        ``postgresql://...``), ``journal:PATH`` or a path ending in ``.log`` (a journal file), or a
-        path ending in ``.db`` / ``.sqlite`` / ``.sqlite3`` (an SQLite file)
-    :param folder: the search folder
-    :raises ZooError: a storage that cannot be opened
-    """
-    optuna = _optuna()
-    from optuna.storages import JournalStorage, RDBStorage
-    from optuna.storages.journal import JournalFileBackend
-
-    if spec is None:
-        Path(folder).mkdir(parents=True, exist_ok=True)
-        spec = f"sqlite:///{Path(folder) / STUDY_FILE}"
-    elif "://" not in spec and Path(spec).suffix in (".db", ".sqlite", ".sqlite3"):
-        spec = f"sqlite:///{spec}"
-    try:
-        if spec.startswith("journal:") or ("://" not in spec and spec.endswith(".log")):
-            path = spec.removeprefix("journal:")
-            if not Path(path).parent.is_dir():
-                raise ZooError(f"folder {Path(path).parent} does not exist")
-            return JournalStorage(JournalFileBackend(path))
-        if "://" not in spec:
-            raise ZooError(
-                "expected an RDB URL (sqlite:///study.db, postgresql://...), journal:PATH, "
-                "or a file ending in .db or .log"
-            )
-        # SQLite: several workers write the same file; wait for each other's transactions.
-        engine = {"connect_args": {"timeout": 120}} if spec.startswith("sqlite") else {}
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-            return RDBStorage(spec, engine_kwargs=engine)
-    except Exception as exc:  # sqlalchemy's and the database drivers' errors have no common base
-        reason = _one_line(exc.args[0] if isinstance(exc, ZooError) else exc)
-        raise ZooError(f"cannot open storage {spec!r}: {reason}") from None
-
-
-def make_sampler(name: str, n_startup_trials: int, seed: int | None) -> Any:
-    """``tpe`` (Optuna's TPE), ``random`` or ``cmaes`` (CMA-ES; categorical parameters drawn at random).
-
-    :raises ZooError: an unknown name, or CMA-ES without the ``cmaes`` package
-    """
-    optuna = _optuna()
-    if name == "tpe":
-        return optuna.samplers.TPESampler(n_startup_trials=n_startup_trials, seed=seed)
-    if name == "random":
-        return optuna.samplers.RandomSampler(seed=seed)
-    if name == "cmaes":
-        if importlib.util.find_spec("cmaes") is None:
-            raise ZooError("--sampler cmaes needs the cmaes package: pip install cmaes")
-        return optuna.samplers.CmaEsSampler(
-            n_startup_trials=n_startup_trials, seed=seed, warn_independent_sampling=False
-        )
-    raise ZooError(f"unknown sampler {name!r}; valid samplers: {', '.join(SAMPLERS)}")
-
-
-def make_pruner(name: str, n_startup_trials: int, n_evaluations: int, eval_freq: int) -> Any:
-    """``median`` (stop a trial below the median of earlier trials at the same step, after a third of
-    the evaluations), ``halving`` (successive halving, rungs from one evaluation) or ``none``.
-
-    Trials report at environment steps, multiples of ``eval_freq``.
-
-    :raises ZooError: an unknown name
-    """
-    optuna = _optuna()
-    if name == "median":
-        return optuna.pruners.MedianPruner(
-            n_startup_trials=n_startup_trials, n_warmup_steps=(n_evaluations // 3) * eval_freq
-        )
-    if name == "halving":
-        return optuna.pruners.SuccessiveHalvingPruner(min_resource=eval_freq, reduction_factor=4)
-    if name == "none":
-        return optuna.pruners.NopPruner()
-    raise ZooError(f"unknown pruner {name!r}; valid pruners: {', '.join(PRUNERS)}")
-
-
-def _storage_lock_folder(spec: str | None, folder: Path) -> Path:
-    """Where the workers of one storage meet to create it: the folder of its SQLite or journal file
-    (several searches may share one file), else the search folder (a database server has its own
-    transactions)."""
-    if spec is None:
-        return folder
-    if spec.startswith("sqlite:///"):
-        return Path(spec.removeprefix("sqlite:///")).parent
-    if spec.startswith("journal:"):
-        return Path(spec.removeprefix("journal:")).parent
-    if "://" not in spec and Path(spec).suffix in (".db", ".sqlite", ".sqlite3", ".log"):
-        return Path(spec).parent
-    return folder  # a database server (its own transactions), or a spec open_storage refuses
-
-
-@contextlib.contextmanager
-def _creation_lock(folder: Path) -> Iterator[None]:
-    """Serialise the workers of one machine while they create the study (and SQLite's tables)."""
-    try:
-        import fcntl
-    except ImportError:  # not POSIX: the storage's own transactions only
-        yield
-        return
-    folder.mkdir(parents=True, exist_ok=True)
-    with open(folder / ".create.lock", "a") as handle:
-        fcntl.flock(handle, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
-
-
-# ---------------------------------------------------------------------------
-# trials
-# ---------------------------------------------------------------------------
-
-
-class _MetricMissing(ZooError):
-    """``--metric`` is not among the evaluation's metrics: the whole search stops."""
-
-
-class TrialEvalCallback(GreedyEvalCallback):
-    """:class:`GreedyEvalCallback` that reports each evaluation to an Optuna trial and stops a pruned one.
-
-    :param trial: the Optuna trial
-    :param metric: ``reward`` (team reward) or a scenario metric such as ``success``
-    """
-
-    def __init__(self, trial: Any, metric: str, *args: Any, **kwargs: Any):
-        super().__init__(*args, save_best=False, **kwargs)
-        self.trial = trial
-        self.metric = metric
-        self.values: list[float] = []
-        self.pruned = False
-
-    def evaluate(self) -> dict[str, np.ndarray]:
-        episodes = super().evaluate()
-        if self.metric not in episodes:
-            names = ", ".join(k for k in episodes if k != "length")
-            raise _MetricMissing(f"--metric {self.metric!r} is not measured on this env; metrics: {names}")
-        value = float(np.nanmean(episodes[self.metric]))
-        self.values.append(value)
-        self.trial.report(value, int(self.num_timesteps // self.indices_per_copy))
-        self.pruned = bool(self.trial.should_prune())
-        return episodes
-
-    def _on_step(self) -> bool:
-        return super()._on_step() and not self.pruned
-
-    def _on_training_end(self) -> None:
-        if not self.pruned:
-            super()._on_training_end()
+# PRUNERS and SAMPLERS are the choices of the command line's --pruner and --sampler.
+__all__ = ["PRUNERS", "SAMPLERS", "Search", "optimize_command", "run_search"]
 
 
 @dataclass
@@ -311,20 +132,20 @@ class Search:
 
         :raises optuna.TrialPruned: when the pruner stopped it
         """
-        optuna = _optuna()
+        optuna = import_optuna()
         try:
             hyperparams = self.hyperparams(trial)
             trial.set_user_attr("hyperparams", hyperparams)
             trial.set_user_attr("seed", self.seed)
             callback = self._train(trial, hyperparams)
-        except _MetricMissing as exc:
+        except MetricMissingError as exc:
             self.fatal.append(exc)
             trial.study.stop()
             return math.nan
         except (ZooError, ValueError) as exc:
-            trial.set_user_attr("error", _one_line(exc))
+            trial.set_user_attr("error", one_line(exc))
             if self.verbose:
-                print(f"trial {trial.number} failed: {_one_line(exc)}", file=sys.stderr)
+                print(f"trial {trial.number} failed: {one_line(exc)}", file=sys.stderr)
             return math.nan
         last = callback.values[-self.last_evaluations :]
         steps = callback.num_timesteps // callback.indices_per_copy
@@ -362,11 +183,6 @@ class Search:
             eval_env.close()
 
 
-# ---------------------------------------------------------------------------
-# the search
-# ---------------------------------------------------------------------------
-
-
 def run_search(
     search: Search,
     study_name: str,
@@ -385,9 +201,9 @@ def run_search(
     :return: the study and the exit status (0, or 130 after Ctrl-C)
     :raises ZooError: the study holds another search, or ``--metric`` is not measured
     """
-    optuna = _optuna()
+    optuna = import_optuna()
     try:
-        with _creation_lock(lock_folder or search.folder):
+        with creation_lock(lock_folder or search.folder):
             study = optuna.create_study(
                 study_name=study_name,
                 storage=storage,
@@ -406,7 +222,7 @@ def run_search(
                 study.set_user_attr(key, value)
             study.set_user_attr("n_timesteps", int(search.entry["n_timesteps"]))
     except ValueError as exc:  # e.g. an existing study of another direction
-        raise ZooError(f"study {study_name!r}: {_one_line(exc)}") from None
+        raise ZooError(f"study {study_name!r}: {one_line(exc)}") from None
     status = 0
     try:
         study.optimize(search.objective, n_trials=n_trials, n_jobs=n_jobs, gc_after_trial=True)
@@ -416,124 +232,6 @@ def run_search(
     if search.fatal:
         raise ZooError(str(search.fatal[0]))
     return study, status
-
-
-def _state(trial: Any) -> str:
-    return str(trial.state.name).lower()
-
-
-def write_trials(study: Any, path: Path) -> list[dict[str, Any]]:
-    """``trials.csv``: one row per trial (number, state, value, last reported step, duration, parameters)."""
-    trials = sorted(study.get_trials(deepcopy=False), key=lambda t: t.number)
-    params = sorted({name for t in trials for name in t.params})
-    rows = []
-    for t in trials:
-        duration = t.duration.total_seconds() if t.duration is not None else None
-        rows.append(
-            {
-                "number": t.number,
-                "state": _state(t),
-                "value": t.value,
-                "last_step": t.last_step,
-                "duration_s": None if duration is None else round(duration, 1),
-                "seed": t.user_attrs.get("seed"),
-                **{name: t.params.get(name) for name in params},
-                "error": t.user_attrs.get("error", ""),
-            }
-        )
-
-    def write(tmp: Path) -> None:
-        with open(tmp, "w", newline="") as handle:
-            writer = csv.DictWriter(
-                handle, ["number", "state", "value", "last_step", "duration_s", "seed", *params, "error"]
-            )
-            writer.writeheader()
-            writer.writerows(rows)
-
-    atomic_write(path, write)
-    return rows
-
-
-def print_table(rows: list[dict[str, Any]], top: int = 10) -> None:
-    """The ``top`` best trials (then the count of the others) as an aligned table."""
-    done = sorted((r for r in rows if r["value"] is not None), key=lambda r: -r["value"])
-    keys = [k for k in (rows[0] if rows else {}) if k not in ("error", "seed")]
-    shown = [{k: _cell(r[k]) for k in keys} for r in done[:top]]
-    counts = {state: sum(r["state"] == state for r in rows) for state in ("complete", "pruned", "fail")}
-    print(
-        f"{len(rows)} trials: {counts['complete']} complete, {counts['pruned']} pruned, {counts['fail']} failed"
-    )
-    if not shown:
-        return
-    widths = {k: max(len(k), *(len(r[k]) for r in shown)) for k in keys}
-    print("  ".join(k.ljust(widths[k]) for k in keys))
-    for r in shown:
-        print("  ".join(r[k].ljust(widths[k]) for k in keys))
-
-
-def _cell(value: Any) -> str:
-    if value is None:
-        return "-"
-    if isinstance(value, float):
-        return f"{value:.4g}"
-    return str(value)
-
-
-def write_best(study: Any, search: Search, path: Path) -> Any | None:
-    """``best.yml``: the best complete trial's merged entry under the env id (``None``: no complete trial)."""
-    optuna = _optuna()
-    complete = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
-    if not complete:
-        return None
-    best = max(complete, key=lambda t: t.value)
-    entry = best.user_attrs["hyperparams"]
-    what = "team reward" if search.metric == "reward" else search.metric
-    header = (
-        f"# sb3-mqf optimize: trial {best.number} of study {study.study_name!r}, the best of "
-        f"{len(complete)} complete trials;\n"
-        f"# objective (mean {what} of the last {min(search.last_evaluations, search.n_evaluations)} greedy "
-        "evaluations) "
-        f"{best.value:.6g} after {entry['n_timesteps']} env steps, seed {best.user_attrs.get('seed')}.\n"
-        f"# Train it as the trial trained (its seed, budget, schedules and evaluations):\n"
-        f"#   sb3-mqf train --algo {search.algo} --env {search.env_id} --conf-file {path} "
-        f"--seed {best.user_attrs.get('seed')} --eval-freq {search.eval_freq} --eval-episodes {search.eval_episodes}\n"
-        "# A longer run (-n N) keeps the schedules' lengths in env steps: epsilon decays over the\n"
-        "# trial's env steps, lin_ schedules over full_n_timesteps, as a cut of that run.\n"
-    )
-    text = header + yaml.safe_dump({search.env_id: entry}, sort_keys=False, default_flow_style=None)
-    atomic_write(path, lambda tmp: tmp.write_text(text))
-    return best
-
-
-def write_plots(study: Any, folder: Path) -> list[Path]:
-    """Optuna's optimisation history, parameter importances and intermediate values as PNG files.
-
-    A plot that the study cannot give yet (importances need two complete trials) is skipped with a note.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    optuna = _optuna()
-    from optuna.visualization import matplotlib as vis
-
-    written = []
-    for name in PLOTS:
-        path = folder / f"{name}.png"
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                ax = getattr(vis, f"plot_{name}")(study)
-            fig = (ax.flat[0] if isinstance(ax, np.ndarray) else ax).figure
-            fig.tight_layout()
-            atomic_write(path, lambda tmp, fig=fig: fig.savefig(tmp, dpi=120))
-            plt.close(fig)
-            written.append(path)
-        except (ValueError, RuntimeError, ZeroDivisionError, optuna.exceptions.OptunaError) as exc:
-            plt.close("all")
-            print(f"no {name} plot yet: {_one_line(exc)}", file=sys.stderr)
-    return written
 
 
 def _check_env(algo: str, env_id: str, entry: dict[str, Any], seed: int, metric: str) -> None:
@@ -558,7 +256,7 @@ def optimize_command(args: Any, pruner: Any | None = None) -> int:
 
     :param pruner: an Optuna pruner instead of ``--pruner`` (for tests and embedding)
     """
-    optuna = _optuna()
+    optuna = import_optuna()
     for flag, value, low in (
         ("--n-trials", args.n_trials, 1),
         ("--n-evaluations", args.n_evaluations, 1),
@@ -579,10 +277,10 @@ def optimize_command(args: Any, pruner: Any | None = None) -> int:
             f"--n-evaluations {args.n_evaluations} is above the budget of {entry['n_timesteps']} env steps"
         )
     folder = search_folder(args.log_folder, args.algo, args.env, args.study_name)
-    lock_folder = _storage_lock_folder(args.storage, folder)
+    lock_folder = storage_lock_folder(args.storage, folder)
     if not lock_folder.is_dir():  # never create the storage's folder: a missing one is the user's to fix
         lock_folder = folder
-    with _creation_lock(lock_folder):  # RDBStorage creates its tables on first use: one worker at a time
+    with creation_lock(lock_folder):  # RDBStorage creates its tables on first use: one worker at a time
         storage = open_storage(args.storage, folder)
     _check_env(args.algo, args.env, entry, seed, args.metric)  # one error, not N failed trials
     search = Search(
@@ -625,7 +323,16 @@ def optimize_command(args: Any, pruner: Any | None = None) -> int:
     )
     rows = write_trials(study, folder / TRIALS_FILE)
     print_table(rows)
-    best = write_best(study, search, folder / BEST_FILE)
+    best = write_best(
+        study,
+        folder / BEST_FILE,
+        algo=search.algo,
+        env_id=search.env_id,
+        metric=search.metric,
+        objective_evaluations=min(search.last_evaluations, search.n_evaluations),
+        eval_freq=search.eval_freq,
+        eval_episodes=search.eval_episodes,
+    )
     if best is None:
         print("no complete trial yet: no best.yml")
     else:

@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from sb3_mqf.zoo.errors import DamagedFileError, ZooError
+from sb3_mqf.zoo.errors import DamagedFileError, ZooError, one_line
 
 __all__ = [
     "BEST_MODEL",
@@ -272,7 +272,7 @@ def read_evaluations(run_dir: str | Path, up_to: int) -> tuple[list[int], list[d
     except (KeyboardInterrupt, MemoryError):
         raise
     except Exception as exc:
-        raise DamagedFileError(path, _reason(exc), "delete it to redo the evaluations") from None
+        raise DamagedFileError(path, one_line(exc), "delete it to redo the evaluations") from None
     return steps, evaluations
 
 
@@ -296,7 +296,7 @@ def read_curve(run_dir: str | Path, metric: str) -> tuple[np.ndarray, np.ndarray
     except (KeyboardInterrupt, MemoryError, ZooError):
         raise
     except Exception as exc:
-        raise DamagedFileError(path, _reason(exc), "move the run out of the log folder") from None
+        raise DamagedFileError(path, one_line(exc), "move the run out of the log folder") from None
 
 
 def read_final_evaluation(run_dir: str | Path, name: str = FINAL_EVALUATION) -> dict[str, Any] | None:
@@ -320,12 +320,7 @@ def read_final_evaluation(run_dir: str | Path, name: str = FINAL_EVALUATION) -> 
             raise ValueError("'metrics' is not a mapping of metric names to {mean, ci95, std, n}")
         return result
     except (ValueError, UnicodeDecodeError) as exc:
-        raise DamagedFileError(path, _reason(exc), "run sb3-mqf evaluate on the run again") from None
-
-
-def _reason(exc: BaseException) -> str:
-    text = " ".join(str(exc).split())
-    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+        raise DamagedFileError(path, one_line(exc), "run sb3-mqf evaluate on the run again") from None
 
 
 def _metric_names(files: Sequence[str]) -> list[str]:
@@ -385,7 +380,7 @@ def _monitor_lines(run_dir: str | Path) -> list[tuple[Path, list[str]]]:
         try:
             lines = path.read_text().splitlines(keepends=True)
         except UnicodeDecodeError as exc:
-            raise DamagedFileError(path, _reason(exc), _MONITOR_ADVICE) from None
+            raise DamagedFileError(path, one_line(exc), _MONITOR_ADVICE) from None
         if not lines:  # created, nothing written yet: nothing to keep
             continue
         if len(lines) < 2 or not lines[0].startswith("#") or "r" not in next(csv.reader([lines[1]])):
