@@ -486,6 +486,14 @@ def test_pyproject_lists_every_package():
     assert CONFIG_DIR.resolve() == (ROOT / "zoo_configs").resolve()  # the editable install reads the checkout
 
 
+def test_the_version_is_pyprojects_as_installed():
+    from importlib.metadata import version
+
+    import sb3_mqf
+
+    assert sb3_mqf.__version__ == version("sb3-mqf")
+
+
 def test_python_dash_m_runs_the_cli():
     result = subprocess.run(
         [sys.executable, "-m", "sb3_mqf.zoo", "train", "--algo", "nope", "--env", ENV],
