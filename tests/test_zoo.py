@@ -483,7 +483,21 @@ def test_pyproject_lists_every_package():
     }
     assert set(setuptools["packages"]) == on_disk | {"sb3_mqf.zoo_configs"}
     assert setuptools["package-dir"]["sb3_mqf.zoo_configs"] == "zoo_configs"
-    assert CONFIG_DIR.resolve() == (ROOT / "zoo_configs").resolve()  # the editable install reads the checkout
+
+
+def test_every_algorithm_reads_its_yaml_from_the_installed_package():
+    """``zoo_configs/`` is the package ``sb3_mqf.zoo_configs``: an install of any kind, editable or
+    from a wheel, reads each algorithm's YAML from the package it imports, wherever that lives."""
+    from importlib import resources
+
+    from sb3_mqf.zoo.hyperparams import load_entry
+
+    package = resources.files("sb3_mqf.zoo_configs")
+    assert CONFIG_DIR == Path(str(package))
+    for algo in ALGOS:
+        assert package.joinpath(f"{algo}.yml").is_file(), algo
+        _, path = load_entry(algo, ENV)
+        assert path == CONFIG_DIR / f"{algo}.yml"
 
 
 def test_the_version_is_pyprojects_as_installed():
