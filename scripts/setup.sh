@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Set up a virtual environment with sb3-mqf installed in editable mode (with the dev and distributed extras).
+# Set up a virtual environment with sb3-mqf installed in editable mode (with the dev and distributed extras;
+# dev includes the track extra's MLflow and W&B, for train --track and its tests).
 # Installs the CPU build of torch first when torch is absent, so that the package's
 # loose torch range does not pull a multi-GB CUDA build.
 set -euo pipefail

@@ -259,12 +259,16 @@ def _first_step(venv: Any) -> None:
 
 
 def check_buildable(algo: str, env_id: str, hyperparams: dict[str, Any], device: str = "auto") -> None:
-    """Build the run's envs and model once and discard them: every error of :func:`build_model`, before
-    anything is written.
+    """Build the run's envs, model and ``callback`` key's callbacks once and discard them: every error of
+    :func:`build_model`, before anything is written.
 
-    :raises ZooError: as :func:`check_device`, :func:`make_envs` and :func:`build_model`
+    :raises ZooError: as :func:`check_device`, :func:`make_envs`, :func:`build_model` and
+        :func:`~sb3_mqf.zoo.callbacks.make_callbacks`
     """
+    from sb3_mqf.zoo.callbacks import make_callbacks
+
     check_device(device)
+    make_callbacks(hyperparams.get("callback"))
     venv, eval_env = make_envs(algo, env_id, hyperparams, seed=0)
     try:
         with warnings.catch_warnings():  # the real build warns again; say it once

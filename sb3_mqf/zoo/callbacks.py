@@ -10,7 +10,9 @@ layout, and the team reward plus the scenario's metrics (``success``,
 :func:`~sb3_mqf.zoo.run_folder.save_checkpoint`, so a run killed mid-write
 keeps its previous checkpoint intact. :class:`MonitorCallback` writes the
 training episodes, each with the step at which it ended, so that a resumed
-run can drop the rows logged after its checkpoint.
+run can drop the rows logged after its checkpoint. :func:`make_callbacks` builds
+the user's callbacks of rl-zoo's ``callback`` YAML key, which a run trains with
+beside these.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_mqf.common.utils import indices_per_copy
 from sb3_mqf.zoo.checkpoints import checkpoint_steps, drop_history_after, save_checkpoint, save_history
-from sb3_mqf.zoo.errors import DamagedFileError
+from sb3_mqf.zoo.errors import DamagedFileError, ZooError
 from sb3_mqf.zoo.run_folder import (
     BEST_MODEL,
     MONITOR_STEPS,
@@ -36,7 +38,16 @@ from sb3_mqf.zoo.run_folder import (
     write_evaluations,
 )
 
-__all__ = ["AtomicCheckpointCallback", "GreedyEvalCallback", "MonitorCallback", "collect_episodes"]
+__all__ = [
+    "TRUSTED_CALLBACK_PACKAGES",
+    "AtomicCheckpointCallback",
+    "GreedyEvalCallback",
+    "MonitorCallback",
+    "callback_entries",
+    "check_callback_trust",
+    "collect_episodes",
+    "make_callbacks",
+]
 
 #: Keys of SB3's ``info["episode"]`` that are not scenario metrics.
 _EPISODE_KEYS = ("r", "l", "t")
@@ -298,3 +309,92 @@ class MonitorCallback(BaseCallback):
         for writer, _, _ in self._writers.values():
             writer.close()
         self._writers.clear()
+
+
+#: Packages whose callback classes a run folder's ``config.yml`` may name without ``--trust-env``.
+TRUSTED_CALLBACK_PACKAGES = ("sb3_mqf", "stable_baselines3")
+
+_CALLBACK_FORM = "a class path module.Class, {module.Class: {argument: value}}, or a list of them"
+
+
+def callback_entries(spec: Any) -> list[tuple[str, dict[str, Any]]]:
+    """rl-zoo's ``callback`` key as ``(class path, keyword arguments)`` pairs.
+
+    :param spec: ``module.Class``, a one-key mapping ``{module.Class: kwargs}``, a list of either, or ``None``
+    :raises ZooError: an entry of another form, naming it
+    """
+    if spec is None:
+        return []
+    out = []
+    for item in spec if isinstance(spec, list) else [spec]:
+        if isinstance(item, str):
+            path, kwargs = item, {}
+        elif isinstance(item, dict) and len(item) == 1:
+            path, kwargs = next(iter(item.items()))
+        else:
+            raise ZooError(f"callback {item!r}: expected {_CALLBACK_FORM}")
+        module, _, name = str(path).rpartition(".")
+        if not isinstance(path, str) or not module or not name:
+            raise ZooError(
+                f"callback {path!r}: expected a class path module.Class, e.g. mypackage.callbacks.MyCallback"
+            )
+        if not isinstance(kwargs, (dict, type(None))):
+            raise ZooError(
+                f"callback {path!r}: its arguments must be a mapping {{argument: value}}, got {kwargs!r}"
+            )
+        out.append((path, dict(kwargs or {})))
+    return out
+
+
+def check_callback_trust(spec: Any, run_dir: Any, trusted: bool) -> None:
+    """A run folder is data: refuse to import a callback class its ``config.yml`` names from a package
+    outside :data:`TRUSTED_CALLBACK_PACKAGES`, unless ``trusted`` (as :func:`~sb3_mqf.zoo.env_ids.check_run_env`
+    does for env factories).
+
+    :raises ZooError: naming the class, the folder and the flag
+    """
+    for path, _ in callback_entries(spec):
+        package = path.split(".")[0]
+        if not trusted and package not in TRUSTED_CALLBACK_PACKAGES:
+            raise ZooError(
+                f"{run_dir}: its config.yml names the callback {path!r}, and importing {package!r} runs that "
+                "package's code; pass --trust-env if you trust this run folder"
+            )
+
+
+def make_callbacks(spec: Any) -> list[BaseCallback]:
+    """The SB3 callbacks of rl-zoo's ``callback`` key, imported and constructed (see :func:`callback_entries`).
+
+    :raises ZooError: a module that does not import, a name that is not a ``BaseCallback`` subclass,
+        or arguments its constructor refuses
+    """
+    import importlib
+
+    callbacks = []
+    for path, kwargs in callback_entries(spec):
+        module_name, _, name = path.rpartition(".")
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as exc:
+            missing = exc.name or module_name
+            raise ZooError(
+                f"callback {path!r}: no module named {missing!r} (is it on the Python path?)"
+            ) from None
+        except Exception as exc:  # the module's own code failed
+            raise ZooError(f"callback {path!r}: importing {module_name} failed: {_one_line(exc)}") from None
+        cls = getattr(module, name, None)
+        if not (isinstance(cls, type) and issubclass(cls, BaseCallback)):
+            what = "nothing" if cls is None else f"a {type(cls).__name__}"
+            raise ZooError(
+                f"callback {path!r}: {module_name}.{name} is {what}, not a subclass of SB3's BaseCallback"
+            )
+        try:
+            callbacks.append(cls(**kwargs))
+        except Exception as exc:
+            raise ZooError(f"callback {path!r} with arguments {kwargs}: {_one_line(exc)}") from None
+    return callbacks
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())[:300]
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__

@@ -23,6 +23,7 @@ from sb3_mqf.zoo.optimize import PRUNERS, SAMPLERS, optimize_command
 from sb3_mqf.zoo.plot import plot_command
 from sb3_mqf.zoo.report import report_command
 from sb3_mqf.zoo.sweep import DEFAULT_MAX_RETRIES, sweep_command
+from sb3_mqf.zoo.tracking import TRACKERS
 from sb3_mqf.zoo.train import train
 
 __all__ = ["build_parser", "main"]
@@ -128,9 +129,30 @@ def _add_train(sub: Any) -> None:
     p.add_argument(
         "--trust-env",
         action="store_true",
-        help="import the env factory a run folder's config.yml names even from a package other than "
-        "pettingzoo, mpe2 or sb3_mqf (importing a module runs its code)",
+        help="import what a resumed run folder's config.yml names from other packages: an env factory "
+        "outside pettingzoo, mpe2 and sb3_mqf, a callback class outside sb3_mqf and stable_baselines3 "
+        "(importing a module runs its code)",
     )
+    p.add_argument(
+        "--track",
+        nargs="+",
+        choices=list(TRACKERS),
+        default=None,
+        help="log the config, SB3's scalars and the evaluations (by env step) to MLflow (default store: "
+        "<run>/mlruns) and/or Weights & Biases (WANDB_MODE=offline works without a network); "
+        "needs pip install sb3-mqf[track]",
+    )
+    p.add_argument(
+        "--tracking-uri",
+        default=None,
+        metavar="URI",
+        help="MLflow store of --track mlflow: a folder or any tracking URI (default: MLFLOW_TRACKING_URI, "
+        "else <run>/mlruns)",
+    )
+    p.add_argument(
+        "--wandb-project-name", default=None, help="W&B project of --track wandb (default: sb3-mqf)"
+    )
+    p.add_argument("--wandb-entity", default=None, help="W&B entity (team or user) of --track wandb")
     p.add_argument("--save-replay-buffer", action="store_true", help="keep the replay buffer after the run")
     p.add_argument("--log-interval", type=int, default=-1, help="episodes between SB3 logs (-1: default)")
     p.add_argument("--verbose", type=int, default=1, help="0 quiet, 1 SB3 logs and evaluations")

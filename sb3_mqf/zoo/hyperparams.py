@@ -57,6 +57,7 @@ ZOO_KEYS: dict[str, str] = {
     "noise_std": "standard deviation of the action noise (scaled action units)",
     "env_kwargs": "keyword arguments of the environment constructor",
     "full_n_timesteps": "the budget the schedules span (environment steps; set when -n cuts n_timesteps)",
+    "callback": "SB3 callbacks passed to learn (rl-zoo's): module.Class, {module.Class: kwargs}, or a list",
 }
 
 #: The YAML entry used for env ids a file does not list.

@@ -4,7 +4,8 @@
 ``config.yml``'s ``status`` says ``running`` while the job trains,
 ``interrupted`` after Ctrl-C (which saves the model, a checkpoint and the
 replay buffer first) and ``complete`` once the run reached its budget,
-written after everything else. A resumed job starts from the latest good
+written after everything else (``stopped`` when a callback of the YAML's
+``callback`` key ended training early, resumable). A resumed job starts from the latest good
 checkpoint (:mod:`sb3_mqf.zoo.checkpoints`) and drops the monitor rows and
 evaluations logged after it. A new run that fails with a user error before
 its first checkpoint removes its folder.
@@ -69,7 +70,10 @@ class TrainJob:
     :param save_replay_buffer: keep the replay buffer after a completed run
     :param n_threads: torch threads of this process (``None``: torch's default)
     :param command: the command line, for the config
-    :param callbacks: extra SB3 callbacks (in-process runs only; tests use it to interrupt a run)
+    :param callbacks: extra SB3 callbacks (in-process runs only; tests use it to interrupt a run); the
+        YAML's ``callback`` key (in ``hyperparams``) names those of any run
+    :param tracking: experiment trackers (``--track``): tracker -> settings, see
+        :func:`~sb3_mqf.zoo.tracking.tracking_settings`
     """
 
     algo: str
@@ -92,6 +96,7 @@ class TrainJob:
     n_threads: int | None = None
     command: str = ""
     callbacks: list[Any] = field(default_factory=list)
+    tracking: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
 def check_job_options(eval_episodes: int, save_freq: int | None) -> None:
@@ -222,8 +227,8 @@ def _run_locked(job: TrainJob, resume: bool) -> int:
 
 def _train(job: TrainJob, resume: bool, model: Any, venv: Any, eval_env: Any) -> int:
     from sb3_mqf.common.utils import indices_per_copy
-    from sb3_mqf.common.vec_env.parallel_env import NonFiniteEnvError
-    from sb3_mqf.zoo.callbacks import AtomicCheckpointCallback, GreedyEvalCallback, MonitorCallback
+    from sb3_mqf.zoo.callbacks import AtomicCheckpointCallback, GreedyEvalCallback, make_callbacks
+    from sb3_mqf.zoo.tracking import open_tracking
 
     run_dir = Path(job.run_dir)
     per_copy = indices_per_copy(venv)
@@ -251,21 +256,45 @@ def _train(job: TrainJob, resume: bool, model: Any, venv: Any, eval_env: Any) ->
         config.setdefault("resumed", []).append({"from_env_steps": done, "command": job.command})
     else:
         config = _new_config(job, venv, per_copy, counts)
+    user_callbacks = make_callbacks(job.hyperparams.get("callback"))  # before anything is written
+    tracker = open_tracking(job.tracking, config, run_dir, per_copy, job.verbose) if job.tracking else None
     config["status"] = "running"
-    write_config(run_dir, config)
+    try:
+        write_config(run_dir, config)
+        evaluation = GreedyEvalCallback(
+            eval_env, run_dir, int(sb3["eval_freq"] or 0), job.eval_episodes, verbose=job.verbose
+        )
+        callbacks: list[Any] = [evaluation, *job.callbacks, *user_callbacks]
+        if tracker is not None:
+            callbacks.insert(0, tracker.callback())  # first: the others log through the logger it extends
+        if sb3["save_freq"]:
+            callbacks.append(AtomicCheckpointCallback(run_dir, int(sb3["save_freq"]), job.keep_checkpoints))
+        code = _learn(job, resume, model, config, callbacks, per_copy)
+        if tracker is not None and config["status"] == "complete" and evaluation.sb3_timesteps:
+            tracker.log_final(evaluation.evaluations[-1], evaluation.sb3_timesteps[-1] // per_copy)
+    except BaseException:
+        if tracker is not None:
+            tracker.finish("failed")
+        raise
+    if tracker is not None:
+        tracker.finish(str(config["status"]))
+    return code
 
-    remaining = int(sb3["n_timesteps"]) - int(model.num_timesteps)  # type: ignore[arg-type]
+
+def _learn(
+    job: TrainJob, resume: bool, model: Any, config: dict[str, Any], callbacks: list[Any], per_copy: int
+) -> int:
+    """Train ``model`` to the job's budget with ``callbacks`` (and the monitor files), and record how it ended
+    in ``config.yml``'s ``status``."""
+    from sb3_mqf.common.vec_env.parallel_env import NonFiniteEnvError
+    from sb3_mqf.zoo.callbacks import MonitorCallback
+
+    run_dir = Path(job.run_dir)
+    model_path = run_dir / model_file(job.env_id)
+    budget = int(config["timesteps"]["sb3_timesteps"]["n_timesteps"])
+    remaining = budget - int(model.num_timesteps)
     # Episodes logged after the checkpoint (by a killed run) are played again: drop their rows.
     monitor = MonitorCallback(run_dir, job.env_id, resumed=trim_monitors(run_dir, model.num_timesteps))
-    callbacks: list[Any] = [
-        monitor,
-        GreedyEvalCallback(
-            eval_env, run_dir, int(sb3["eval_freq"] or 0), job.eval_episodes, verbose=job.verbose
-        ),
-        *job.callbacks,
-    ]
-    if sb3["save_freq"]:
-        callbacks.append(AtomicCheckpointCallback(run_dir, int(sb3["save_freq"]), job.keep_checkpoints))
     learn_kwargs: dict[str, Any] = {"tb_log_name": job.algo}
     started = time.monotonic()
     if job.log_interval > 0:
@@ -273,7 +302,7 @@ def _train(job: TrainJob, resume: bool, model: Any, venv: Any, eval_env: Any) ->
     try:
         model.learn(
             remaining,
-            callback=callbacks,
+            callback=[monitor, *callbacks],
             reset_num_timesteps=not resume,
             progress_bar=job.progress,
             **learn_kwargs,
@@ -311,6 +340,17 @@ def _train(job: TrainJob, resume: bool, model: Any, venv: Any, eval_env: Any) ->
     finally:
         monitor.close()
     _add_training_time(config, started)
+    if int(model.num_timesteps) < budget:  # a callback returned False
+        done = model.num_timesteps // per_copy
+        save_checkpoint(model, run_dir, model_path)
+        config["status"] = "stopped"
+        config["stopped_by"] = f"a callback ended training at {done} env steps"
+        write_config(run_dir, config)
+        print(
+            f"{run_dir}: a callback ended training at {done} env steps; model saved to {model_path}; "
+            f"continue with: sb3-mqf train --resume {run_dir}"
+        )
+        return 0
     _finish(job, model, run_dir, model_path, config)
     print(f"{run_dir}: trained {model.num_timesteps // per_copy} env steps; model saved to {model_path}")
     return 0

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from sb3_mqf.zoo.build import EVAL_SEED_OFFSET, check_buildable, check_counts, prepare
+from sb3_mqf.zoo.callbacks import check_callback_trust
 from sb3_mqf.zoo.checkpoints import resume_candidates
 from sb3_mqf.zoo.env_ids import check_run_env
 from sb3_mqf.zoo.errors import ZooError
@@ -26,6 +27,7 @@ from sb3_mqf.zoo.hyperparams import entry_key, rebudget
 from sb3_mqf.zoo.job import INTERRUPTED, TrainJob, run_job, tensorboard_folder
 from sb3_mqf.zoo.run_folder import CHECKPOINT, CONFIG, load_config
 from sb3_mqf.zoo.runs import allocate_run_dirs, find_run, latest_run_of_each_seed
+from sb3_mqf.zoo.tracking import tracking_settings
 
 __all__ = [
     "INTERRUPTED",
@@ -138,6 +140,7 @@ def train(args: Any) -> int:
         args.algo, args.env, args.hyperparams, args.conf_file, args.n_timesteps, args.env_kwargs
     )
     check_tensorboard(args.tensorboard_log)
+    tracking = tracking_settings(args)
     check_buildable(args.algo, args.env, hyperparams, args.device)  # before any folder exists
     run_dirs = allocate_run_dirs(args.log_folder, args.algo, args.env, len(seeds))
     jobs = [
@@ -156,6 +159,7 @@ def train(args: Any) -> int:
             save_freq=args.save_freq,
             keep_checkpoints=args.keep_checkpoints,
             tensorboard_log=tensorboard_folder(args.tensorboard_log, run_dir, args.env),
+            tracking=tracking,
         )
         for seed, run_dir in zip(seeds, run_dirs, strict=True)
     ]
@@ -191,6 +195,9 @@ def resume_run(args: Any, command: str) -> int:
     for run_dir in run_dirs:
         config = load_config(run_dir)
         check_run_env(str(config.get("env", "")), run_dir, getattr(args, "trust_env", False))
+        check_callback_trust(
+            config["hyperparams"].get("callback"), run_dir, getattr(args, "trust_env", False)
+        )
         if config.get("status") == "failed":
             raise ZooError(
                 f"--resume: {run_dir} failed (its loss turned non-finite): its weights cannot be trusted; "
@@ -224,6 +231,7 @@ def resume_run(args: Any, command: str) -> int:
                 save_freq=steps["save_freq"],
                 keep_checkpoints=config.get("keep_checkpoints"),
                 tensorboard_log=config.get("tensorboard_log"),
+                tracking=tracking_settings(args, config.get("tracking"), run_dir),
             )
         )
     return _run_all(jobs, args.n_jobs, resume=True) if jobs else 0
