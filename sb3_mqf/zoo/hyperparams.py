@@ -41,6 +41,7 @@ __all__ = [
     "schedule_lengths",
     "schedule_span",
     "to_sb3_timesteps",
+    "updates_per_vec_step",
     "validate_keys",
 ]
 
@@ -256,7 +257,7 @@ def to_sb3_timesteps(env_steps: Mapping[str, int | None], indices_per_copy: int)
     counts are multiplied by the VecEnv indices per env copy
     (:func:`sb3_mqf.common.utils.indices_per_copy`: ``n_agents`` there, 1 on
     the central layout and for single-agent envs). ``train_freq`` and
-    ``gradient_steps`` count VecEnv steps in SB3 and need no conversion. A
+    ``gradient_steps`` are converted apart (:func:`updates_per_vec_step`). A
     run's ``config.yml`` holds both units.
 
     :param env_steps: counts in environment steps, for keys of :data:`TIMESTEP_KEYS` (``None`` kept)
@@ -269,6 +270,35 @@ def to_sb3_timesteps(env_steps: Mapping[str, int | None], indices_per_copy: int)
             raise ValueError(f"{key!r} is not a timestep count ({', '.join(TIMESTEP_KEYS)})")
         out[key] = None if value is None else int(value) * int(indices_per_copy)
     return out
+
+
+def updates_per_vec_step(train_freq: Any, gradient_steps: int, n_copies: int) -> tuple[Any, int]:
+    """``train_freq`` / ``gradient_steps`` in environment steps -> SB3's, which counts VecEnv steps.
+
+    The YAML's update ratio is ``gradient_steps`` gradient steps every ``train_freq``
+    environment steps (one step of one copy), as the paper gives it. SB3 counts
+    ``train_freq`` in VecEnv steps, each a step of every copy, so with ``n_copies``
+    copies the ratio is kept by dividing ``train_freq`` by ``n_copies`` or, where it
+    is smaller, by taking ``gradient_steps * n_copies / train_freq`` gradient steps
+    every VecEnv step. One copy, an ``"episode"`` unit and ``gradient_steps=-1``
+    (SB3's "as many as collected") pass unchanged.
+
+    :raises ZooError: when neither division is whole (no VecEnv schedule keeps the ratio)
+    """
+    frequency, unit = (train_freq, "step") if isinstance(train_freq, int) else tuple(train_freq)
+    if n_copies == 1 or unit != "step" or gradient_steps < 0:
+        return train_freq, gradient_steps
+    if frequency % n_copies == 0:
+        frequency, steps = frequency // n_copies, gradient_steps
+    elif (gradient_steps * n_copies) % frequency == 0:
+        frequency, steps = 1, gradient_steps * n_copies // frequency
+    else:
+        raise ZooError(
+            f"n_envs={n_copies} copies cannot keep {gradient_steps} gradient step(s) every {frequency} env "
+            f"steps (train_freq={frequency}): choose n_envs dividing {frequency}, or one that makes "
+            f"{gradient_steps} x n_envs / {frequency} whole"
+        )
+    return (frequency if isinstance(train_freq, int) else (frequency, unit)), steps
 
 
 def make_schedule(value: Any, span: float = 1.0) -> Any:
@@ -398,6 +428,14 @@ def algo_kwargs(
         kwargs["policy_kwargs"] = safe_eval(text) if isinstance(text, str) else dict(text)
     if isinstance(kwargs.get("train_freq"), list):
         kwargs["train_freq"] = tuple(kwargs["train_freq"])
+    n_copies = int(hyperparams.get("n_envs", 1))
+    if n_copies > 1 and "train_freq" in native:
+        defaults = inspect.signature(cls).parameters
+        kwargs["train_freq"], kwargs["gradient_steps"] = updates_per_vec_step(
+            kwargs.get("train_freq", defaults["train_freq"].default),
+            int(kwargs.get("gradient_steps", defaults["gradient_steps"].default)),
+            n_copies,
+        )
     noise_type = hyperparams.get("noise_type")
     if noise_type is not None and "noise_type" not in native:
         from sb3_mqf.common.utils import make_action_noise

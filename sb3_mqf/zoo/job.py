@@ -256,6 +256,12 @@ def _train(job: TrainJob, resume: bool, model: Any, venv: Any, eval_env: Any) ->
         config.setdefault("resumed", []).append({"from_env_steps": done, "command": job.command})
     else:
         config = _new_config(job, venv, per_copy, counts)
+    # The update ratio in SB3's units (VecEnv steps), as updates_per_vec_step converted it.
+    config["sb3_updates"] = {
+        "train_freq": [int(model.train_freq.frequency), model.train_freq.unit.value],
+        "gradient_steps": int(model.gradient_steps),
+        "n_copies": int(venv.num_envs) // per_copy,
+    }
     user_callbacks = make_callbacks(job.hyperparams.get("callback"))  # before anything is written
     tracker = open_tracking(job.tracking, config, run_dir, per_copy, job.verbose) if job.tracking else None
     config["status"] = "running"
