@@ -11,6 +11,7 @@ import pytest
 import supersuit as ss
 from gymnasium import spaces
 from mpe2 import simple_spread_v3
+from pettingzoo.sisl import pursuit_v6
 from pettingzoo.utils.env import ParallelEnv
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 from stable_baselines3 import DDPG
@@ -18,6 +19,7 @@ from stable_baselines3.common.monitor import get_monitor_files
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
 from sb3_mqf.common.vec_env import CentralVecEnv, MultiAgentVecEnv
+from sb3_mqf.common.vec_env.parallel_env import continuous_action_hint
 from sb3_mqf.envs import make_vec_env
 
 
@@ -347,6 +349,12 @@ def test_bad_inputs_raise_clear_errors(layout):
         ValueError, match=r"agent 'agent_0' has action space Discrete\(5\).*continuous_actions=True"
     ):
         make_vec_env(functools.partial(spread, continuous_actions=False), layout=layout)
+    # pursuit has no continuous switch: no argument is suggested for it
+    with pytest.raises(
+        ValueError,
+        match=r"Discrete\(5\) \(Discrete\); the multi-agent layouts need a continuous Box action space$",
+    ):
+        make_vec_env(lambda: pursuit_v6.parallel_env(), layout=layout)
     venv = make_vec_env(functools.partial(CounterEnv, n_agents=3, drop_agent_at=1), layout=layout)
     venv.reset()
     with pytest.raises(ValueError, match=r"agents \['agent_2'\] are not active.*black_death_v3"):
@@ -425,3 +433,19 @@ def test_non_finite_observations_and_rewards_stop_with_one_line(layout, field):
     ) as err:
         env.step(actions)
     assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize(
+    ("module", "hint"),
+    [
+        ("mpe2.simple_spread.simple_spread", " (mpe2 envs take `continuous_actions=True`)"),
+        (
+            "pettingzoo.butterfly.pistonball.pistonball",
+            " (pettingzoo.butterfly.pistonball envs take `continuous=True`)",
+        ),
+        ("pettingzoo.sisl.pursuit.pursuit", ""),
+    ],
+)
+def test_the_continuous_action_hint_names_each_family_s_argument(module, hint):
+    raw = type("RawEnv", (), {"__module__": module})()
+    assert continuous_action_hint(raw) == hint

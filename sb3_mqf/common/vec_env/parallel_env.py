@@ -40,6 +40,23 @@ BLACK_DEATH_HINT = (
 )
 
 
+#: Env families with a continuous-action switch: module prefix of the raw env, the argument to pass.
+CONTINUOUS_ACTION_ARGS = (
+    ("mpe2.", "continuous_actions=True"),
+    ("pettingzoo.mpe.", "continuous_actions=True"),
+    ("pettingzoo.butterfly.pistonball.", "continuous=True"),
+)
+
+
+def continuous_action_hint(env: ParallelEnv) -> str:
+    """`` (mpe2 envs take `continuous_actions=True`)`` for a family that has the switch, else ``""``."""
+    module = type(getattr(env, "unwrapped", env)).__module__
+    for prefix, argument in CONTINUOUS_ACTION_ARGS:
+        if module.startswith(prefix):
+            return f" ({prefix.rstrip('.')} envs take `{argument}`)"
+    return ""
+
+
 def check_parallel_env(env: ParallelEnv) -> tuple[list[str], spaces.Box, spaces.Box]:
     """Check that ``env`` fits the layouts and return its agents and per-agent spaces.
 
@@ -63,7 +80,7 @@ def check_parallel_env(env: ParallelEnv) -> tuple[list[str], spaces.Box, spaces.
     obs_space, act_space = env.observation_space(first), env.action_space(first)
     for kind, space in (("observation", obs_space), ("action", act_space)):
         if not isinstance(space, spaces.Box):
-            hint = " (mpe2 envs take `continuous_actions=True`)" if kind == "action" else ""
+            hint = continuous_action_hint(env) if kind == "action" else ""
             raise ValueError(
                 f"agent {first!r} has {kind} space {space} ({type(space).__name__}); the multi-agent layouts "
                 f"need a continuous Box {kind} space{hint}"
