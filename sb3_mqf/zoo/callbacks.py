@@ -311,6 +311,54 @@ class MonitorCallback(BaseCallback):
         self._writers.clear()
 
 
+class EnvStepProgressBar(BaseCallback):
+    """SB3's progress bar counted in environment steps (one step of one copy), as ``-n`` is, and
+    labelled, so that the bars of ``--n-jobs`` runs stand one per line (``position``) with their seed.
+
+    :param total: the run's budget in environment steps
+    :param label: the bar's name, e.g. ``"mqf seed 0"``
+    :param position: the bar's line among those of parallel jobs (0: the first)
+    """
+
+    def __init__(self, total: int, label: str, position: int = 0):
+        super().__init__()
+        self.total = total
+        self.label = label
+        self.position = position
+        self._bar: Any = None
+        self._per_step = 1
+
+    def _on_training_start(self) -> None:
+        from tqdm import tqdm
+
+        per_copy = indices_per_copy(self.training_env)
+        self._per_step = self.training_env.num_envs // per_copy  # env steps of one VecEnv step
+        done = self.model.num_timesteps // per_copy
+        self._bar = tqdm(
+            total=self.total,
+            initial=done,
+            desc=self.label,
+            unit=" env steps",
+            position=self.position,
+            leave=True,
+            dynamic_ncols=True,
+            mininterval=0.5,
+        )
+
+    def _on_step(self) -> bool:
+        self._bar.update(self._per_step)
+        return True
+
+    def _on_training_end(self) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Close the bar (also after an interrupted ``learn``, which skips ``_on_training_end``)."""
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+
+
 #: Packages whose callback classes a run folder's ``config.yml`` may name without ``--trust-env``.
 TRUSTED_CALLBACK_PACKAGES = ("sb3_mqf", "stable_baselines3")
 

@@ -115,7 +115,7 @@ def _add_train(sub: Any) -> None:
         "--progress",
         action=argparse.BooleanOptionalAction,
         default=None,
-        help="SB3 progress bar (default: on in a terminal, off with --n-jobs > 1)",
+        help="a progress bar in environment steps, one per seed with --n-jobs (default: on in a terminal)",
     )
     p.add_argument(
         "--resume",

@@ -64,7 +64,8 @@ class TrainJob:
         ``None``: the rotating ``checkpoint.zip`` only)
     :param tensorboard_log: SB3's ``tensorboard_log`` folder (``None``: off), see :func:`tensorboard_folder`
     :param device: torch device
-    :param progress: show SB3's progress bar
+    :param progress: show a progress bar in environment steps
+    :param progress_position: the bar's line among those of parallel jobs
     :param verbose: SB3 verbosity (1 also prints each evaluation)
     :param log_interval: episodes between SB3's rollout logs (-1: the algorithm's default)
     :param save_replay_buffer: keep the replay buffer after a completed run
@@ -90,6 +91,7 @@ class TrainJob:
     tensorboard_log: str | None = None
     device: str = "auto"
     progress: bool = False
+    progress_position: int = 0
     verbose: int = 1
     log_interval: int = -1
     save_replay_buffer: bool = False
@@ -293,7 +295,7 @@ def _learn(
     """Train ``model`` to the job's budget with ``callbacks`` (and the monitor files), and record how it ended
     in ``config.yml``'s ``status``."""
     from sb3_mqf.common.vec_env.parallel_env import NonFiniteEnvError
-    from sb3_mqf.zoo.callbacks import MonitorCallback
+    from sb3_mqf.zoo.callbacks import EnvStepProgressBar, MonitorCallback
 
     run_dir = Path(job.run_dir)
     model_path = run_dir / model_file(job.env_id)
@@ -302,6 +304,11 @@ def _learn(
     # Episodes logged after the checkpoint (by a killed run) are played again: drop their rows.
     monitor = MonitorCallback(run_dir, job.env_id, resumed=trim_monitors(run_dir, model.num_timesteps))
     learn_kwargs: dict[str, Any] = {"tb_log_name": job.algo}
+    bar = None
+    if job.progress:
+        label = f"{job.algo} {job.env_id} seed {job.seed}"
+        bar = EnvStepProgressBar(budget // per_copy, label, job.progress_position)
+        callbacks = [*callbacks, bar]
     started = time.monotonic()
     if job.log_interval > 0:
         learn_kwargs["log_interval"] = job.log_interval
@@ -310,7 +317,6 @@ def _learn(
             remaining,
             callback=[monitor, *callbacks],
             reset_num_timesteps=not resume,
-            progress_bar=job.progress,
             **learn_kwargs,
         )
     except KeyboardInterrupt:
@@ -345,6 +351,8 @@ def _learn(
         raise error from None
     finally:
         monitor.close()
+        if bar is not None:
+            bar.close()
     _add_training_time(config, started)
     if int(model.num_timesteps) < budget:  # a callback returned False
         done = model.num_timesteps // per_copy

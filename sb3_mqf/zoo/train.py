@@ -18,6 +18,8 @@ from concurrent.futures import ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
+from tqdm import tqdm
+
 from sb3_mqf.zoo.build import EVAL_SEED_OFFSET, check_buildable, check_counts, prepare
 from sb3_mqf.zoo.callbacks import check_callback_trust
 from sb3_mqf.zoo.checkpoints import resume_candidates
@@ -73,12 +75,16 @@ def _run_all(jobs: list[TrainJob], n_jobs: int, resume: bool) -> int:
     if n_jobs <= 1 or len(jobs) == 1:
         codes = [run_job(job, resume) for job in jobs]
         return max(codes, default=0)
-    for job in jobs:
+    for position, job in enumerate(jobs):
         if job.n_threads is None:  # torch's default, shared out among the parallel jobs
             job.n_threads = max(1, (os.cpu_count() or 1) // n_jobs)
-        job.progress = False  # progress bars of parallel jobs would interleave
+        job.progress_position = position % n_jobs  # one line per running job
     # spawn, not fork: forking a process that already ran torch can deadlock its thread pools.
-    with ProcessPoolExecutor(max_workers=n_jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+    context = multiprocessing.get_context("spawn")
+    lock = context.RLock()  # tqdm's: the workers' bars redraw their own lines without tearing each other's
+    with ProcessPoolExecutor(
+        max_workers=n_jobs, mp_context=context, initializer=tqdm.set_lock, initargs=(lock,)
+    ) as pool:
         futures = [pool.submit(_run_in_worker, job, resume) for job in jobs]
         try:
             results = [future.result() for future in futures]

@@ -1,0 +1,51 @@
+"""The training progress bar counts environment steps, as ``-n`` does, and names each seed's run."""
+
+from __future__ import annotations
+
+import re
+
+from sb3_mqf.zoo.cli import main
+
+TINY = [
+    "--hyperparams",
+    "learning_starts:100",
+    "batch_size:16",
+    "policy_kwargs:dict(net_arch=[8],n_action_samples=10)",
+]
+
+
+def _train(tmp_path, *extra):
+    return main(
+        [
+            "train",
+            "--algo",
+            "mqf",
+            "--env",
+            "LandmarkCapture-2A2L-v0",
+            "-n",
+            "300",
+            "-f",
+            str(tmp_path),
+            "--eval-freq",
+            "0",
+            "--verbose",
+            "0",
+            "--progress",
+            *extra,
+            *TINY,
+        ]
+    )
+
+
+def test_the_bar_counts_env_steps_not_sb3_timesteps(tmp_path, capsys):
+    assert _train(tmp_path, "--seed", "0") == 0
+    err = capsys.readouterr().err
+    assert re.search(r"mqf LandmarkCapture-2A2L-v0 seed 0: 100%.*300/300 \[", err), err[-500:]
+    assert "600/600" not in err  # SB3's own bar counts a timestep per agent
+
+
+def test_each_parallel_seed_has_its_own_bar(tmp_path, capfd):
+    assert _train(tmp_path, "--seeds", "0", "1", "--n-jobs", "2") == 0
+    err = capfd.readouterr().err  # the workers write to the process's stderr
+    for seed in (0, 1):
+        assert re.search(rf"mqf LandmarkCapture-2A2L-v0 seed {seed}: 100%.*300/300", err), err[-800:]
