@@ -280,3 +280,45 @@ def test_report_reads_the_authors_protocol_when_asked_and_names_runs_without_it(
     out, err = capsys.readouterr()
     assert "protocol authors" in out and f"{authors['metrics']['reward']['mean']:.2f}" in out
     assert "leaving out 1 run(s) without a 'authors' final evaluation" in err and "without" in err
+
+
+def test_the_file_keeps_every_episode_s_metrics(run):
+    assert main(["evaluate", str(run), "-n", "3", "--seed", "1000", "--device", "cpu"]) == 0
+    result = read_final_evaluation(run)
+    metrics = result["episode_metrics"]
+    assert set(metrics) == set(result["metrics"]) - {"reward"}
+    for name, values in metrics.items():
+        assert len(values) == 3
+        assert np.mean(values) == pytest.approx(result["metrics"][name]["mean"])
+
+
+def test_all_seeds_evaluates_the_latest_run_of_every_seed(trained, tmp_path, capsys):
+    logs = tmp_path / "logs"
+    for number, seed in ((1, 0), (2, 1), (3, 0)):  # seed 0 twice: its later run (3) counts
+        copy = logs / "mqf" / f"{ENV}_{number}"
+        shutil.copytree(trained, copy)
+        config = (copy / "config.yml").read_text().replace("\nseed: 0\n", f"\nseed: {seed}\n")
+        (copy / "config.yml").write_text(config)
+    args = [
+        "evaluate",
+        "--algo",
+        "mqf",
+        "--env",
+        ENV,
+        "-f",
+        str(logs),
+        "--all-seeds",
+        "-n",
+        "2",
+        "--device",
+        "cpu",
+    ]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert [f"{ENV}_{n}" in out for n in (1, 2, 3)] == [False, True, True]
+    assert not (logs / "mqf" / f"{ENV}_1" / "final_evaluation.json").exists()
+    assert (logs / "mqf" / f"{ENV}_2" / "final_evaluation.json").exists()
+    with pytest.raises(SystemExit) as exited:
+        main(["evaluate", str(logs / "mqf" / f"{ENV}_2"), "--all-seeds"])
+    assert exited.value.code == 2
+    assert "--all-seeds takes --algo and --env" in capsys.readouterr().err

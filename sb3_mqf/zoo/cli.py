@@ -196,6 +196,11 @@ def _add_evaluate(sub: Any) -> None:
     p.add_argument("--algo", default=None)
     p.add_argument("--env", default=None)
     p.add_argument("--exp-id", type=int, default=0, help="run number (0: the latest)")
+    p.add_argument(
+        "--all-seeds",
+        action="store_true",
+        help="with --algo/--env: evaluate the latest run of every seed (train --seeds makes one per seed)",
+    )
     p.add_argument("-f", "--log-folder", default="logs")
     p.add_argument(
         "-n",
@@ -209,9 +214,8 @@ def _add_evaluate(sub: Any) -> None:
         "--seed",
         type=int,
         default=0,
-        help="seed of the test env (copy c: seed + c) and of torch, which draws the candidate actions, with "
-        "--protocol authors; under starts the loaded model reseeds the copies with the run's training seed, "
-        "as it always did (final_evaluation.json records it as env_seed)",
+        help="seed of the test env copies (copy c: seed + c; final_evaluation.json records it as env_seed), "
+        "and with --protocol authors of torch, which draws the candidate actions",
     )
     p.add_argument(
         "--protocol",

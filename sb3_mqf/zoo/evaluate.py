@@ -25,7 +25,9 @@ Two protocols (``--protocol``, :data:`PROTOCOLS`):
 
 Each file records the protocol, the env copies and the base seed they were
 really reset with (``env_seed``), the candidate set (``fixed``, ``fresh``, or
-``null`` for an actor) and the team return of every episode (``episode_returns``).
+``null`` for an actor), the team return of every episode (``episode_returns``) and the
+scenario's metrics of every episode (``episode_metrics``), so any interval can be recomputed.
+``--all-seeds`` evaluates the latest run of every seed of ``--algo`` on ``--env``.
 """
 
 from __future__ import annotations
@@ -45,6 +47,7 @@ from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.run_folder import (
     BEST_MODEL,
     CHECKPOINT,
+    CONFIG,
     FINAL_EVALUATION,
     evaluation_file,
     history_file,
@@ -52,7 +55,7 @@ from sb3_mqf.zoo.run_folder import (
     model_file,
     write_final_evaluation,
 )
-from sb3_mqf.zoo.runs import find_run, run_status
+from sb3_mqf.zoo.runs import find_run, numbered_runs, run_status
 from sb3_mqf.zoo.stats import mean_ci
 
 __all__ = [
@@ -303,15 +306,43 @@ def _fmt(value: float) -> str:
     return "nan" if math.isnan(value) else f"{value:.4g}" if abs(value) < 1e4 else f"{value:.6g}"
 
 
+def _latest_run_of_every_seed(log_folder: str, algo: str, env_id: str) -> list[Path]:
+    """The latest run of each seed of ``algo`` on ``env_id`` (seeds in increasing order).
+
+    :raises ZooError: when there is none
+    """
+    latest: dict[int, Path] = {}
+    for _, path in numbered_runs(log_folder, algo, env_id):
+        if (path / CONFIG).is_file():
+            latest[int(load_config(path)["seed"])] = path  # numbered in order: later runs win
+    if not latest:
+        raise ZooError(f"no run of {algo} on {env_id} under {Path(log_folder) / algo}")
+    return [latest[seed] for seed in sorted(latest)]
+
+
 def evaluate_command(args: Any) -> int:
-    """Run ``sb3-mqf evaluate`` from parsed arguments."""
+    """Run ``sb3-mqf evaluate`` from parsed arguments: one run, or with ``--all-seeds`` the
+    latest run of every seed (as ``train --seeds`` made them), one after the other."""
     if args.run_dir is not None:
-        run_dir = Path(args.run_dir)
+        if getattr(args, "all_seeds", False):
+            raise ZooError("--all-seeds takes --algo and --env (with -f), not a run folder")
+        run_dirs = [Path(args.run_dir)]
     elif args.algo and args.env:
         get_algo(args.algo)
-        run_dir = find_run(args.log_folder, args.algo, args.env, args.exp_id)
+        if getattr(args, "all_seeds", False):
+            run_dirs = _latest_run_of_every_seed(args.log_folder, args.algo, args.env)
+        else:
+            run_dirs = [find_run(args.log_folder, args.algo, args.env, args.exp_id)]
     else:
-        raise ZooError("evaluate needs a run folder, or --algo and --env (with -f and --exp-id)")
+        raise ZooError(
+            "evaluate needs a run folder, or --algo and --env (with -f and --exp-id or --all-seeds)"
+        )
+    if args.gif and len(run_dirs) > 1:
+        raise ZooError("--gif writes one file: evaluate one run (--exp-id), not --all-seeds")
+    return max(_evaluate_run_dir(args, run_dir) for run_dir in run_dirs)
+
+
+def _evaluate_run_dir(args: Any, run_dir: Path) -> int:
     protocol = getattr(args, "protocol", "starts")
     n_episodes = default_episodes(protocol) if args.n_episodes is None else args.n_episodes
     if n_episodes < 1 or args.n_envs < 1:
@@ -365,6 +396,9 @@ def evaluate_command(args: Any) -> int:
             "candidate_set": candidate_set,
             "metrics": summary,
             "episode_returns": [float(r) for r in episodes["reward"]],
+            "episode_metrics": {
+                name: [float(v) for v in values] for name, values in episodes.items() if name != "reward"
+            },
         }
         name = evaluation_file(model_name, config["env"], protocol)
         write_final_evaluation(run_dir, out, name)
