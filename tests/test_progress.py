@@ -49,3 +49,47 @@ def test_each_parallel_seed_has_its_own_bar(tmp_path, capfd):
     err = capfd.readouterr().err  # the workers write to the process's stderr
     for seed in (0, 1):
         assert re.search(rf"mqf LandmarkCapture-2A2L-v0 seed {seed}: 100%.*300/300", err), err[-800:]
+
+
+def test_logs_count_env_steps_and_team_episodes(tmp_path, capsys):
+    """TensorBoard's x-axis is env steps, ``time/episodes`` team episodes, and copies ending together
+    print one table (2A2L's episodes are 50 steps: 4 copies x 2 agents end at every 50th step)."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    main(
+        [
+            "train",
+            "--algo",
+            "mqf",
+            "--env",
+            "LandmarkCapture-2A2L-v0",
+            "-n",
+            "400",
+            "-f",
+            str(tmp_path),
+            "--seed",
+            "0",
+            "--eval-freq",
+            "0",
+            "--verbose",
+            "1",
+            "--no-progress",
+            "-tb",
+            "--log-interval",
+            "4",
+            "--hyperparams",
+            "learning_starts:100",
+            "batch_size:16",
+            "n_envs:4",
+            "policy_kwargs:dict(net_arch=[8],n_action_samples=10)",
+        ]
+    )
+    out = capsys.readouterr().out
+    episodes = [int(m) for m in re.findall(r"\|\s+episodes\s+\|\s+(\d+)", out)]
+    totals = [int(m) for m in re.findall(r"\|\s+total_timesteps\s+\|\s+(\d+)", out)]
+    assert episodes == [4, 8] and len(totals) == len(set(totals)) == 2  # team episodes; one table a step
+    events = next((tmp_path / "mqf" / "LandmarkCapture-2A2L-v0_1" / "tb").rglob("events.out.tfevents.*"))
+    accumulator = EventAccumulator(str(events))
+    accumulator.Reload()
+    steps = [event.step for event in accumulator.Scalars("rollout/ep_rew_mean")]
+    assert steps == [200, 400]  # env steps of the 4 copies at 50 and 100 steps; SB3's timesteps are 2x

@@ -24,6 +24,13 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import (
+    CSVOutputFormat,
+    HumanOutputFormat,
+    JSONOutputFormat,
+    KVWriter,
+    TensorBoardOutputFormat,
+)
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_mqf.common.utils import indices_per_copy
@@ -311,6 +318,58 @@ class MonitorCallback(BaseCallback):
         self._writers.clear()
 
 
+class _EnvStepWriter(KVWriter):
+    """One of SB3's logger outputs, in the pipeline's units: TensorBoard's x-axis in environment steps
+    (SB3 passes its timesteps, ``n_agents`` per env step on the agents layout), ``time/episodes`` in
+    team episodes (SB3 counts one per VecEnv index), and one table per step (SB3 dumps once per ended
+    index whose count meets ``log_interval``, so several times when copies end together).
+
+    :param writer: the SB3 output
+    :param per_copy: VecEnv indices per env copy
+    :param team_episodes: the team episodes ended so far
+    """
+
+    def __init__(self, writer: KVWriter, per_copy: int, team_episodes: Callable[[], int]):
+        self.writer = writer
+        self.per_copy = per_copy
+        self.team_episodes = team_episodes
+        self._last_step: int | None = None
+
+    def write(self, key_values: dict[str, Any], key_excluded: dict[str, Any], step: int = 0) -> None:
+        if step == self._last_step:
+            return
+        self._last_step = step
+        if "time/episodes" in key_values:
+            key_values = {**key_values, "time/episodes": self.team_episodes()}
+        self.writer.write(key_values, key_excluded, step // self.per_copy)
+
+    def close(self) -> None:
+        self.writer.close()
+
+
+class EnvStepLogging(BaseCallback):
+    """Puts SB3's own logger outputs (stdout, CSV, JSON, TensorBoard) in environment steps and team
+    episodes, as the YAMLs, ``plot`` and the CSVs count (see :class:`_EnvStepWriter`). Each ``learn``
+    makes a new logger, so the outputs are wrapped when training starts; the team episodes are
+    counted from the layouts' ``info["episode"]`` (one per copy), before SB3 logs them."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.episodes = 0
+
+    def _on_training_start(self) -> None:
+        per_copy = indices_per_copy(self.training_env)
+        self.episodes = self.model._episode_num // per_copy  # a resumed run's episodes so far
+        formats = self.logger.output_formats
+        for i, writer in enumerate(formats):
+            if isinstance(writer, _SB3_WRITERS):
+                formats[i] = _EnvStepWriter(writer, per_copy, lambda: self.episodes)
+
+    def _on_step(self) -> bool:
+        self.episodes += sum("episode" in info for info in self.locals["infos"])
+        return True
+
+
 class EnvStepProgressBar(BaseCallback):
     """SB3's progress bar counted in environment steps (one step of one copy), as ``-n`` is, and
     labelled, so that the bars of ``--n-jobs`` runs stand one per line (``position``) with their seed.
@@ -358,6 +417,8 @@ class EnvStepProgressBar(BaseCallback):
             self._bar.close()
             self._bar = None
 
+
+_SB3_WRITERS = (HumanOutputFormat, CSVOutputFormat, JSONOutputFormat, TensorBoardOutputFormat)
 
 #: Packages whose callback classes a run folder's ``config.yml`` may name without ``--trust-env``.
 TRUSTED_CALLBACK_PACKAGES = ("sb3_mqf", "stable_baselines3")

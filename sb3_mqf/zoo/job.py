@@ -295,7 +295,7 @@ def _learn(
     """Train ``model`` to the job's budget with ``callbacks`` (and the monitor files), and record how it ended
     in ``config.yml``'s ``status``."""
     from sb3_mqf.common.vec_env.parallel_env import NonFiniteEnvError
-    from sb3_mqf.zoo.callbacks import EnvStepProgressBar, MonitorCallback
+    from sb3_mqf.zoo.callbacks import EnvStepLogging, EnvStepProgressBar, MonitorCallback
 
     run_dir = Path(job.run_dir)
     model_path = run_dir / model_file(job.env_id)
@@ -315,7 +315,7 @@ def _learn(
     try:
         model.learn(
             remaining,
-            callback=[monitor, *callbacks],
+            callback=[EnvStepLogging(), monitor, *callbacks],
             reset_num_timesteps=not resume,
             **learn_kwargs,
         )
