@@ -93,3 +93,43 @@ def test_logs_count_env_steps_and_team_episodes(tmp_path, capsys):
     accumulator.Reload()
     steps = [event.step for event in accumulator.Scalars("rollout/ep_rew_mean")]
     assert steps == [200, 400]  # env steps of the 4 copies at 50 and 100 steps; SB3's timesteps are 2x
+
+
+def test_an_evaluation_at_an_episode_s_end_keeps_both_tables_and_names_its_run(tmp_path, capsys):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    main(
+        [
+            "train",
+            "--algo",
+            "mqf",
+            "--env",
+            "LandmarkCapture-2A2L-v0",
+            "-n",
+            "200",
+            "-f",
+            str(tmp_path),
+            "--seed",
+            "0",
+            "--eval-freq",
+            "100",
+            "--eval-episodes",
+            "1",
+            "--verbose",
+            "1",
+            "--no-progress",
+            "-tb",
+            "--log-interval",
+            "1",
+            *TINY,
+        ]
+    )
+    out = capsys.readouterr().out
+    assert "mqf LandmarkCapture-2A2L-v0 seed 0: eval at 100 env steps: team reward" in out
+    events = next((tmp_path / "mqf" / "LandmarkCapture-2A2L-v0_1" / "tb").rglob("events.out.tfevents.*"))
+    accumulator = EventAccumulator(str(events))
+    accumulator.Reload()
+    tags = accumulator.Tags()["scalars"]
+    evaluation = next(tag for tag in tags if tag.startswith("eval/"))
+    assert [e.step for e in accumulator.Scalars(evaluation)] == [100, 200]
+    assert [e.step for e in accumulator.Scalars("rollout/ep_rew_mean")] == [50, 100, 150, 200]

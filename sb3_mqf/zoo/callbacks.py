@@ -131,6 +131,7 @@ class GreedyEvalCallback(BaseCallback):
     :param final_eval: also evaluate when training ends (unless it just did)
     :param save_best: write ``best_model.zip`` at each new best mean team reward
     :param verbose: 1 prints one line per evaluation
+    :param label: the start of each printed line, e.g. ``"seed 0: "`` (runs of ``--n-jobs`` print together)
     """
 
     def __init__(
@@ -142,8 +143,10 @@ class GreedyEvalCallback(BaseCallback):
         final_eval: bool = True,
         save_best: bool = True,
         verbose: int = 0,
+        label: str = "",
     ):
         super().__init__(verbose)
+        self.label = label
         self.save_best = save_best
         self.best_mean_reward = -np.inf
         self.eval_env = eval_env
@@ -203,7 +206,7 @@ class GreedyEvalCallback(BaseCallback):
                 f"{k} {np.mean(v):.3f}" for k, v in episodes.items() if k not in ("reward", "length")
             )
             print(
-                f"eval at {env_steps} env steps: team reward {np.mean(episodes['reward']):.2f} "
+                f"{self.label}eval at {env_steps} env steps: team reward {np.mean(episodes['reward']):.2f} "
                 f"+- {np.std(episodes['reward']):.2f}" + (f", {metrics}" if metrics else "")
             )
         return episodes
@@ -333,12 +336,15 @@ class _EnvStepWriter(KVWriter):
         self.writer = writer
         self.per_copy = per_copy
         self.team_episodes = team_episodes
-        self._last_step: int | None = None
+        self._step: int | None = None
+        self._keys: set[str] = set()  # written at that step
 
     def write(self, key_values: dict[str, Any], key_excluded: dict[str, Any], step: int = 0) -> None:
-        if step == self._last_step:
+        if step != self._step:
+            self._step, self._keys = step, set()
+        elif self._keys.issuperset(key_values):  # a table of this step again (an evaluation's is new)
             return
-        self._last_step = step
+        self._keys.update(key_values)
         if "time/episodes" in key_values:
             key_values = {**key_values, "time/episodes": self.team_episodes()}
         self.writer.write(key_values, key_excluded, step // self.per_copy)

@@ -270,7 +270,12 @@ def _train(job: TrainJob, resume: bool, model: Any, venv: Any, eval_env: Any) ->
     try:
         write_config(run_dir, config)
         evaluation = GreedyEvalCallback(
-            eval_env, run_dir, int(sb3["eval_freq"] or 0), job.eval_episodes, verbose=job.verbose
+            eval_env,
+            run_dir,
+            int(sb3["eval_freq"] or 0),
+            job.eval_episodes,
+            verbose=job.verbose,
+            label=f"{job.algo} {job.env_id} seed {job.seed}: ",
         )
         callbacks: list[Any] = [evaluation, *job.callbacks, *user_callbacks]
         if tracker is not None:
