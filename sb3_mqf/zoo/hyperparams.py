@@ -217,6 +217,18 @@ def constructor_args(cls: type) -> set[str]:
     return {p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
 
 
+#: rl-zoo's YAML keys that the multi-agent layouts do not take, each with what to do instead.
+REFUSED_RL_ZOO_KEYS = {
+    "env_wrapper": "a gymnasium wrapper takes one gymnasium env, and these runs are built from a PettingZoo "
+    "ParallelEnv: wrap that in an env factory (--env module:callable), e.g. with SuperSuit's wrappers",
+    "frame_stack": "the layouts take the env's own observations: stack each agent's frames in an env "
+    "factory (--env module:callable) with supersuit.frame_stack_v2",
+    "normalize": "VecNormalize would keep one set of statistics for all agents and scale each agent's "
+    "reward, not the team return the runs record: normalise observations in an env factory "
+    "(--env module:callable) with supersuit.normalize_obs_v0",
+}
+
+
 def validate_keys(
     hyperparams: Mapping[str, Any], cls: type, env_id: str, path: str | Path, sources: Mapping[str, str]
 ) -> None:
@@ -231,6 +243,10 @@ def validate_keys(
     """
     allowed = (constructor_args(cls) - _RESERVED) | set(ZOO_KEYS)
     for key in hyperparams:
+        if key in REFUSED_RL_ZOO_KEYS:
+            raise ZooError(
+                f"{sources.get(key, path)}: entry {env_id!r}: key {key!r}: {REFUSED_RL_ZOO_KEYS[key]}"
+            )
         if key in _RESERVED and key not in ZOO_KEYS:
             raise ZooError(
                 f"{sources.get(key, path)}: entry {env_id!r}: key {key!r} is set by the pipeline "
