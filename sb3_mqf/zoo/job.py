@@ -19,6 +19,7 @@ import platform
 import shutil
 import sys
 import time
+import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,11 +27,12 @@ from typing import Any
 from sb3_mqf.zoo.algos import get_algo, method_label
 from sb3_mqf.zoo.build import apply_schedules, build_model, make_envs, memory_error
 from sb3_mqf.zoo.checkpoints import discard_replay_buffers, load_for_resume, save_checkpoint
-from sb3_mqf.zoo.errors import RunFailedError, ZooError
+from sb3_mqf.zoo.errors import RunFailedError, ZooError, one_line
 from sb3_mqf.zoo.hyperparams import schedule_lengths, to_sb3_timesteps
 from sb3_mqf.zoo.locks import RunLock
 from sb3_mqf.zoo.run_folder import (
     CHECKPOINT,
+    TRACEBACK,
     check_resumable_files,
     env_folder_name,
     load_config,
@@ -349,11 +351,23 @@ def _learn(
         with contextlib.suppress(OSError):
             write_config(run_dir, config)
         raise
-    except (RuntimeError, MemoryError) as exc:
-        error = memory_error(exc, job.hyperparams, "training")
-        if error is None:
-            raise
-        raise error from None
+    except Exception as exc:  # the env, a callback or the algorithm raised: keep why, and where
+        error = (
+            memory_error(exc, job.hyperparams, "training")
+            if isinstance(exc, (RuntimeError, MemoryError))
+            else None
+        )
+        if error is not None:
+            raise error from None
+        _add_training_time(config, started)
+        config["status"] = "failed"
+        config["failed_by"] = one_line(exc)
+        (run_dir / TRACEBACK).write_text(traceback.format_exc())
+        write_config(run_dir, config)
+        raise RunFailedError(
+            f"{run_dir}: training raised {config['failed_by']}; the run is marked failed, its traceback "
+            f"in {TRACEBACK} there"
+        ) from None
     finally:
         monitor.close()
         if bar is not None:

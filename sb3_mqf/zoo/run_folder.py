@@ -49,6 +49,7 @@ __all__ = [
     "BEST_MODEL",
     "CHECKPOINT",
     "CHECKPOINT_PREV",
+    "TRACEBACK",
     "CONFIG",
     "EVALUATIONS_CSV",
     "EVALUATIONS_NPZ",
@@ -79,6 +80,8 @@ __all__ = [
 ]
 
 CONFIG = "config.yml"
+#: a failed run's traceback (``status: failed``; ``failed_by`` in the config says it in one line)
+TRACEBACK = "traceback.txt"
 CHECKPOINT = "checkpoint.zip"
 CHECKPOINT_PREV = "checkpoint.prev.zip"
 REPLAY_BUFFER = "replay_buffer.npz"

@@ -218,7 +218,7 @@ def _connect(ray: Any, address: str | None, num_cpus: int | None) -> bool:
 
 
 def _cell_jobs(args: Any, command: str) -> tuple[list[tuple[Cell, TrainJob]], list[tuple[Cell, Path]]]:
-    """Every cell's job (allocating the folders of new cells), and the cells already complete.
+    """Every cell's job (allocating the folders of new cells), and the cells already complete or failed.
 
     Everything is checked (hyperparameters, buildable models) before any folder is created.
     """
@@ -237,8 +237,8 @@ def _cell_jobs(args: Any, command: str) -> tuple[list[tuple[Cell, TrainJob]], li
         for seed in args.seeds:
             cell = Cell(algo, env_id, seed)
             run_dir = find_cell_run(log_folder, cell, hyperparams)
-            if run_dir is not None and load_config(run_dir).get("status") == "complete":
-                done.append((cell, run_dir))
+            if run_dir is not None and load_config(run_dir).get("status") in ("complete", "failed"):
+                done.append((cell, run_dir))  # a failed run is kept as the record, not trained again
                 continue
             if run_dir is None:
                 run_dir = _queue(log_folder, cell, hyperparams, str(path))
@@ -273,13 +273,24 @@ def sweep(args: Any) -> int:
         _check_address(args.address)  # before any run folder is queued
     todo, done = _cell_jobs(args, command)
     total = len(todo) + len(done)
+    failed: list[str] = []
+    kept: list[str] = []  # failed for good: status failed, why in config.yml and traceback.txt
     for cell, run_dir in done:
-        print(f"complete: {cell}: {run_dir}")
+        config = load_config(run_dir)
+        if config.get("status") == "failed":
+            print(
+                f"failed: {cell}: {run_dir}: {config.get('failed_by', 'status failed')} (kept, not run again)"
+            )
+            failed.append(str(run_dir))
+            kept.append(str(run_dir))
+        else:
+            print(f"complete: {cell}: {run_dir}")
     if not todo:
+        if failed:
+            return _summary(args, total, failed, kept)
         print(f"sweep: all {total} runs complete, nothing to do")
         return _report(args, 0)
     started = _connect(ray, args.address, args.num_cpus)
-    failed: list[str] = []
     try:
         task = ray.remote(_run_cell).options(
             num_cpus=1, max_retries=args.max_retries, retry_exceptions=False, name="sb3-mqf-run"
@@ -298,6 +309,8 @@ def sweep(args: Any) -> int:
                 bar.write(_line(cell, job, result))
                 if result["code"] != 0 or result["status"] != "complete":
                     failed.append(job.run_dir)
+                    if result["status"] == "failed":
+                        kept.append(job.run_dir)
                 bar.update(1)
     except KeyboardInterrupt:
         print(
@@ -308,15 +321,27 @@ def sweep(args: Any) -> int:
     finally:
         if started:
             ray.shutdown()
-    if failed:
-        print(
-            f"sweep: {len(failed)} of {total} runs did not finish ({', '.join(failed)}); run the same "
-            "command again to resume them",
-            file=sys.stderr,
-        )
-    else:
+    return _summary(args, total, failed, kept)
+
+
+def _summary(args: Any, total: int, failed: list[str], kept: list[str]) -> int:
+    """The closing lines: what did not finish and what to do about it, then the report."""
+    if not failed:
         print(f"sweep: all {total} runs complete")
-    return _report(args, 1 if failed else 0)
+        return _report(args, 0)
+    resumable = [run for run in failed if run not in kept]
+    print(
+        f"sweep: {len(failed)} of {total} runs did not finish ({', '.join(failed)})"
+        + (f"; run the same command again to resume {', '.join(resumable)}" if resumable else "")
+        + (
+            f"; {', '.join(kept)} failed (status failed; the error in config.yml's failed_by, the "
+            "traceback in traceback.txt): fix the cause and move the folder away to run it anew"
+            if kept
+            else ""
+        ),
+        file=sys.stderr,
+    )
+    return _report(args, 1)
 
 
 def _line(cell: Cell, job: TrainJob, result: dict[str, Any]) -> str:

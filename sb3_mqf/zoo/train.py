@@ -205,9 +205,9 @@ def resume_run(args: Any, command: str) -> int:
             config["hyperparams"].get("callback"), run_dir, getattr(args, "trust_env", False)
         )
         if config.get("status") == "failed":
+            reason = config.get("failed_by", "its loss turned non-finite")
             raise ZooError(
-                f"--resume: {run_dir} failed (its loss turned non-finite): its weights cannot be trusted; "
-                "start a new run"
+                f"--resume: {run_dir} failed ({reason}); it is kept as the record: start a new run"
             )
         budget = int(config["timesteps"]["env_steps"]["n_timesteps"])
         if config.get("status") == "complete" and args.n_timesteps in (None, budget):
