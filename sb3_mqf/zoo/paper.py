@@ -11,10 +11,24 @@ paper's appendix). Metric names are the keys our scenarios report:
 
 from __future__ import annotations
 
-__all__ = ["METHODS", "METRIC_NAMES", "PAPER", "TABLES", "method_order"]
+__all__ = [
+    "DDPG_FAMILY",
+    "METHODS",
+    "METRIC_NAMES",
+    "PAPER",
+    "SCENARIOS",
+    "TABLES",
+    "method_order",
+    "paper_best",
+    "scenario_order",
+    "short_name",
+]
 
 #: Methods in the paper's row order.
 METHODS = ("CQF", "CDDPG", "IQF", "IDDPG", "MQF", "MADDPG-Ind", "MADDPG-Team")
+
+#: The paper's actor-critic baselines, against which its claim (a) compares MQF.
+DDPG_FAMILY = ("CDDPG", "IDDPG", "MADDPG-Ind", "MADDPG-Team")
 
 
 def method_order(label: str) -> tuple[int, str]:
@@ -106,3 +120,32 @@ PAPER: dict[str, dict[tuple[str, str], tuple[float, float]]] = {
         (-20.78, 18.71), (0.339, 0.12), (10.03, 13.35), (0.80, 0.08),
     ),
 }  # fmt: skip
+
+
+#: The paper's scenarios, in its tables' column order.
+SCENARIOS = tuple(env for _, columns in TABLES.values() for env, _, _ in columns)
+
+
+def scenario_order(env_id: str) -> tuple[int, str]:
+    """Sort key of an env id: the paper's column order, then any other env by id."""
+    return (SCENARIOS.index(env_id) if env_id in SCENARIOS else len(SCENARIOS), env_id)
+
+
+def short_name(env_id: str) -> str:
+    """The paper's column name of a scenario (``2A2L``); any other env keeps its id."""
+    return next((short for _, columns in TABLES.values() for e, short, _ in columns if e == env_id), env_id)
+
+
+def paper_best(
+    env_id: str, methods: tuple[str, ...] = METHODS, metric: str = "reward"
+) -> tuple[str, float] | None:
+    """The method of ``methods`` with the paper's highest mean ``metric`` on ``env_id``, and that mean.
+
+    Read from the paper's tables alone, so a comparison against "the best method" is fixed
+    before any run of ours is looked at. ``None`` where the paper has no such number.
+    """
+    cells = [(PAPER[m][(env_id, metric)][0], m) for m in methods if (env_id, metric) in PAPER.get(m, {})]
+    if not cells:
+        return None
+    mean, method = max(cells)
+    return method, mean

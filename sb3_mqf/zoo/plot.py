@@ -23,7 +23,7 @@ import numpy as np
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.paper import METRIC_NAMES, PAPER, method_order
 from sb3_mqf.zoo.run_folder import EVALUATIONS_NPZ, env_folder_name
-from sb3_mqf.zoo.runs import Run, check_one_budget, find_runs, split_unfinished
+from sb3_mqf.zoo.runs import Run, check_comparable, find_runs, split_unfinished
 from sb3_mqf.zoo.stats import mean_band
 
 __all__ = ["curves", "plot_command", "plot_curves"]
@@ -114,7 +114,7 @@ def plot_command(args: Any) -> int:
     if not runs:
         which = args.env or "any env"
         raise ZooError(f"no finished, evaluated runs of {which} under {args.log_folder}")
-    check_one_budget(runs)
+    check_comparable(runs)
     envs = sorted({run.env for run in runs})
     if args.env is None and args.output is not None and Path(args.output).suffix.lower() == ".png":
         if len(envs) > 1:

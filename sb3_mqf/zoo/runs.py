@@ -39,7 +39,8 @@ from sb3_mqf.zoo.run_folder import (
 __all__ = [
     "Run",
     "allocate_run_dirs",
-    "check_one_budget",
+    "check_comparable",
+    "env_kwargs_text",
     "find_run",
     "find_runs",
     "latest_run_of_each_seed",
@@ -151,6 +152,11 @@ class Run:
         return str(self.config["env"])
 
     @property
+    def env_kwargs(self) -> dict[str, Any]:
+        """The env's keyword arguments (``--env-kwargs``) the run trained with."""
+        return dict(self.config.get("hyperparams", {}).get("env_kwargs") or {})
+
+    @property
     def budget(self) -> int | None:
         """Training budget in environment steps (``None`` when the config does not say)."""
         steps = self.config.get("timesteps", {}).get("env_steps", {}).get("n_timesteps")
@@ -179,6 +185,18 @@ class Run:
         return read_final_evaluation(
             self.path, evaluation_file(model_file(self.env), self.env, self.protocol)
         )
+
+    @cached_property
+    def metrics(self) -> list[str]:
+        """The metrics the run logged: those of its final evaluation, else of its last training-time
+        evaluation (``reward``, ``length``, and its env's own); empty when it has neither."""
+        if self.final_evaluation is not None:
+            return list(self.final_evaluation.get("metrics", {}))
+        try:
+            _, evaluations = read_evaluations(self.path, up_to=2**62)
+        except ZooError:
+            return []
+        return list(evaluations[-1]) if evaluations else []
 
     def final(self, metric: str) -> float | None:
         """The run's final value of ``metric``: ``final_evaluation.json`` if ``evaluate`` wrote one,
@@ -282,10 +300,12 @@ def find_runs(log_folder: str | Path, env_id: str | None = None) -> list[Run]:
     return [run for run in runs if env_id is None or run.env == env_id]
 
 
-def check_one_budget(runs: Sequence[Run]) -> None:
-    """Refuse to pool runs of one method and env trained for different budgets into one mean.
+def check_comparable(runs: Sequence[Run]) -> None:
+    """Refuse to pool runs that are not one experiment into one mean or one column: runs of one
+    method and env trained for different budgets, or runs of one env built with different
+    ``--env-kwargs`` (another task under the same id).
 
-    :raises ZooError: naming the method, env, budgets and folders
+    :raises ZooError: naming the method or env, what differs and a folder of each
     """
     groups: dict[tuple[str, str], dict[int | None, Path]] = {}
     for run in runs:
@@ -297,3 +317,18 @@ def check_one_budget(runs: Sequence[Run]) -> None:
                 f"{label} on {env} has runs of different budgets: {found}; "
                 "keep each budget in its own log folder and pass that folder with -f"
             )
+    settings: dict[str, dict[str, Path]] = {}
+    for run in runs:
+        settings.setdefault(run.env, {}).setdefault(env_kwargs_text(run.env_kwargs), run.path)
+    for env, kwargs in settings.items():
+        if len(kwargs) > 1:
+            found = ", ".join(f"{text} ({path})" for text, path in kwargs.items())
+            raise ZooError(
+                f"{env} has runs with different --env-kwargs: {found}; "
+                "keep each setting in its own log folder and pass that folder with -f"
+            )
+
+
+def env_kwargs_text(env_kwargs: dict[str, Any]) -> str:
+    """``env_kwargs`` as ``--env-kwargs`` takes them (``none`` when empty)."""
+    return " ".join(f"{key}:{value!r}" for key, value in sorted(env_kwargs.items())) or "none"

@@ -16,32 +16,50 @@
 - :func:`probability_of_improvement`: ``P(X > Y)``, the chance that a run of
   one method beats a run of another on the same scenario (ties count half),
   averaged over scenarios, as ``rliable`` defines it.
+- :func:`compare`: two methods' final scores on one scenario, by the tests a claim
+  about them names: Welch's t-test and the Mann-Whitney U test (two-sided,
+  ``scipy.stats``), and ``P(X > Y)`` with its count of pairs.
 - :func:`end_trend`: whether a learning curve is still rising when its budget ends,
   tested on the seeds' slopes (the seeds are the independent unit; points of one
   curve are not).
+
+A percentile bootstrap over a handful of seeds covers far less than its nominal
+level: the interval of 3 seeds' IQM is about their [min, max], which holds the
+median with probability ``1 - 2 ** (1 - n)`` (75% at 3 seeds, 50% at 2). Cells
+below :data:`MIN_BOOTSTRAP_RUNS` runs show no bootstrap interval; their Student's t
+interval is the primary one. Aggregates pool every run of several scenarios, and
+keep their stratified intervals.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 __all__ = [
+    "MIN_BOOTSTRAP_RUNS",
+    "Comparison",
     "bootstrap_ci",
     "clipped_interval",
+    "compare",
     "end_trend",
     "iqm",
     "mean_band",
     "mean_ci",
+    "p_better",
     "pooled_iqm",
     "probability_of_improvement",
 ]
 
 #: Resamples of every bootstrap interval (rliable's default is 2 000 for aggregates).
 N_RESAMPLES = 10_000
+
+#: The fewest runs of one cell whose percentile bootstrap interval a report shows.
+MIN_BOOTSTRAP_RUNS = 5
 
 
 def mean_ci(values: Sequence[float] | np.ndarray, confidence: float = 0.95) -> tuple[float, float, int]:
@@ -167,7 +185,7 @@ def end_trend(steps: np.ndarray, table: np.ndarray, tail: float = 0.25) -> tuple
     return change, float(stats.ttest_1samp(slopes, 0.0, alternative="greater").pvalue)
 
 
-def _p_better(x: np.ndarray, y: np.ndarray) -> Any:
+def p_better(x: np.ndarray, y: np.ndarray) -> Any:
     """``P(X > Y) + P(X = Y) / 2`` over all pairs of a run of ``x`` and one of ``y`` (last axis)."""
     diff = x[..., :, None] - y[..., None, :]
     return ((diff > 0) + 0.5 * (diff == 0)).mean(axis=(-2, -1))
@@ -187,8 +205,39 @@ def probability_of_improvement(
     k = len(xs)
 
     def statistic(*arrays: np.ndarray, axis: int = -1) -> Any:
-        return np.mean([_p_better(arrays[i], arrays[k + i]) for i in range(k)], axis=0)
+        return np.mean([p_better(arrays[i], arrays[k + i]) for i in range(k)], axis=0)
 
     arrays = [np.asarray(a, dtype=np.float64).ravel() for a in (*xs, *ys)]
     low, high = bootstrap_ci(arrays, statistic, seed=seed)
     return float(statistic(*arrays)), low, high
+
+
+class Comparison(NamedTuple):
+    """Two methods' final scores on one scenario, X against Y (see :func:`compare`)."""
+
+    #: mean of X minus mean of Y
+    difference: float
+    #: two-sided p of Welch's t-test (NaN with fewer than 2 runs of one, or no spread in either)
+    welch_p: float
+    #: two-sided p of the Mann-Whitney U test (NaN with no run of one)
+    mann_whitney_p: float
+    #: ``P(X > Y)``, ties half, over all pairs of a run of X and one of Y
+    p_better: float
+    #: the number of those pairs
+    pairs: int
+
+
+def compare(x: Sequence[float] | np.ndarray, y: Sequence[float] | np.ndarray) -> Comparison:
+    """X against Y by Welch's t-test, the Mann-Whitney U test (``scipy.stats``) and ``P(X > Y)``."""
+    from scipy import stats
+
+    x, y = np.asarray(x, dtype=np.float64).ravel(), np.asarray(y, dtype=np.float64).ravel()
+    if not x.size or not y.size:
+        raise ValueError(f"need runs of both methods, got {x.size} and {y.size}")
+    welch = mann_whitney = math.nan
+    with warnings.catch_warnings():  # nearly equal samples: SciPy warns of precision, the p stands
+        warnings.simplefilter("ignore", RuntimeWarning)
+        if min(x.size, y.size) >= 2 and (np.ptp(x) > 0 or np.ptp(y) > 0):
+            welch = float(stats.ttest_ind(x, y, equal_var=False).pvalue)
+        mann_whitney = float(stats.mannwhitneyu(x, y, alternative="two-sided").pvalue)
+    return Comparison(float(x.mean() - y.mean()), welch, mann_whitney, float(p_better(x, y)), x.size * y.size)
