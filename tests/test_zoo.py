@@ -304,7 +304,7 @@ def test_cli_end_to_end(tmp_path, monkeypatch, capsys):
     iqm_row = next(
         line for line in stats.out.split("Interquartile mean")[1].splitlines() if line.startswith("| MQF |")
     )
-    assert f"| MQF | {iqm(values):.2f} [" in iqm_row and "(n=2)" in iqm_row
+    assert f"| MQF | {iqm(values):.2f} (n=2) |" in iqm_row  # no bootstrap interval under 5 seeds
     efficiency = next(line for line in stats.out.splitlines() if line.startswith("| 2A2L | MQF | 2 |"))
     assert "not reached" in efficiency and " min |" in efficiency
     assert "| P(MQF > IQF) | – | no scenario with runs of both |" in stats.out
@@ -326,7 +326,7 @@ def test_cli_end_to_end(tmp_path, monkeypatch, capsys):
     with pytest.raises(SystemExit) as exit_info:
         main(["report", "--env", "Nope-v0"])
     assert exit_info.value.code == 2
-    assert "--env Nope-v0: not in the paper's tables" in capsys.readouterr().err
+    assert "--env Nope-v0: no runs under logs and not one of the paper's scenarios" in capsys.readouterr().err
     # a run of another budget in the same tree is refused, not pooled into the same mean
     longer = Path("results/longer/mqf") / f"{ENV}_1"
     shutil.copytree(runs[1], longer)
