@@ -322,3 +322,12 @@ def test_all_seeds_evaluates_the_latest_run_of_every_seed(trained, tmp_path, cap
         main(["evaluate", str(logs / "mqf" / f"{ENV}_2"), "--all-seeds"])
     assert exited.value.code == 2
     assert "--all-seeds takes --algo and --env" in capsys.readouterr().err
+
+
+def test_stochastic_acts_as_in_training_into_its_own_file(run, draws, capsys):
+    assert main(["evaluate", str(run), "-n", "2", "--stochastic", "--seed", "1000", "--device", "cpu"]) == 0
+    assert "2 episodes acting as in training (protocol stochastic)" in capsys.readouterr().out
+    assert draws["sample"] == 2 * EPISODE_STEPS and draws["evaluation_set"] == 0  # fresh candidates each step
+    result = json.loads((run / "final_evaluation_stochastic.json").read_text())
+    assert result["protocol"] == "stochastic" and result["candidate_set"] == "fresh"
+    assert not (run / "final_evaluation.json").exists()  # report's file is the greedy one

@@ -224,7 +224,16 @@ def _add_evaluate(sub: Any) -> None:
         help="starts (default): --n-envs copies, one walker start each, the policy's fixed candidate set, "
         "to final_evaluation.json; authors: the authors' walker test, one env copy (one start per run), "
         "fresh candidate actions at every step, no epsilon, to final_evaluation_authors.json "
-        "(--n-envs must be 1)",
+        "(--n-envs must be 1); stochastic (= --stochastic): acting as in training, to "
+        "final_evaluation_stochastic.json",
+    )
+    p.add_argument(
+        "--stochastic",
+        dest="protocol",
+        action="store_const",
+        const="stochastic",
+        help="rl-zoo's: act as in training (epsilon, fresh candidates) = --protocol stochastic, "
+        "written to final_evaluation_stochastic.json",
     )
     p.add_argument("--gif", default=None, metavar="PATH", help="also write an animation of one episode")
     p.add_argument("--fps", type=int, default=20, help="frames per second of --gif")

@@ -75,9 +75,11 @@ __all__ = [
 PROTOCOLS = {
     "starts": "--n-envs env copies (one walker start each), the fixed candidate set",
     "authors": "one env copy (one start per run), fresh candidate actions at every step",
+    "stochastic": "--n-envs env copies, the policy's training-time action (rl-zoo's --stochastic): "
+    "epsilon at its final value and fresh candidates for the Q-functionals",
 }
 #: Test episodes when ``-n`` is not given: the default here, and the authors' 10.
-_DEFAULT_EPISODES = {"starts": 100, "authors": 10}
+_DEFAULT_EPISODES = {"starts": 100, "authors": 10, "stochastic": 100}
 
 
 def default_episodes(protocol: str) -> int:
@@ -234,10 +236,10 @@ def evaluate_episodes(
             actor: Any = FreshCandidates(loaded)
         else:
             actor = loaded
-        episodes = collect_episodes(actor, env, n_episodes, deterministic=True)
+        episodes = collect_episodes(actor, env, n_episodes, deterministic=protocol != "stochastic")
     finally:
         env.close()
-    candidate_set = ("fresh" if fresh else "fixed") if candidates else None
+    candidate_set = ("fresh" if fresh or protocol == "stochastic" else "fixed") if candidates else None
     return episodes, {"candidate_set": candidate_set, "env_seed": env_seed}
 
 
@@ -374,6 +376,11 @@ def _evaluate_run_dir(args: Any, run_dir: Path) -> int:
     )
     if protocol == "starts":
         print(f"{n_episodes} greedy episodes, mean +- 95% CI (Student's t over episodes)")
+    elif protocol == "stochastic":
+        print(
+            f"{n_episodes} episodes acting as in training (protocol stochastic), mean +- 95% CI "
+            "(Student's t over episodes)"
+        )
     else:
         how = "fresh candidate actions at every step" if candidate_set == "fresh" else "its actor"
         print(
