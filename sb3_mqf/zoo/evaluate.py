@@ -10,7 +10,7 @@ evaluation of another model of the run (``--load-best``: ``best_model.zip``;
 ``<run>/evaluation_<model>.json`` instead, so ``report`` only ever uses the
 final model's (:func:`~sb3_mqf.zoo.run_folder.evaluation_file`).
 
-Two protocols (``--protocol``, :data:`PROTOCOLS`):
+Three protocols (``--protocol``, :data:`PROTOCOLS`):
 
 - ``starts`` (the default): ``--n-envs`` env copies (a walker copy gives all its
   episodes one start, so ``-n 100 --n-envs 100`` is 100 starts), greedy over the
@@ -22,6 +22,9 @@ Two protocols (``--protocol``, :data:`PROTOCOLS`):
   with ``seed`` so the draws repeat; written to ``final_evaluation_authors.json``,
   which ``report --protocol authors`` reads. Methods without candidate sets (the DDPG
   family) act as under ``starts``.
+- ``stochastic`` (rl-zoo's ``--stochastic``): as ``starts``, but acting as in training
+  (``predict(deterministic=False)``: epsilon at its final value, fresh candidates), written
+  to ``final_evaluation_stochastic.json``.
 
 Each file records the protocol, the env copies and the base seed they were
 really reset with (``env_seed``), the candidate set (``fixed``, ``fresh``, or
