@@ -286,29 +286,33 @@ def _add_plot(sub: Any) -> None:
 def _add_report(sub: Any) -> None:
     p = sub.add_parser(
         "report",
-        help="the paper's Tables 1 and 2 as Markdown from run folders (mean +- 95%% CI over seeds)",
+        help="the paper's Tables 1 and 2, and a table per other env, as Markdown from run folders "
+        "(mean +- 95%% t interval over seeds)",
     )
     p.add_argument("-f", "--log-folder", default="logs")
     p.add_argument("--paper", action="store_true", help="put the paper's numbers beside ours")
     p.add_argument("--table", choices=("1", "2", "all"), default="all")
-    p.add_argument("--env", nargs="+", default=None, help="only the columns of these env ids")
+    p.add_argument(
+        "--env", nargs="+", default=None, help="only the columns of these env ids (any env with runs)"
+    )
     p.add_argument(
         "--statistics",
         action="store_true",
-        help="also the IQM tables (bootstrap CI), sample efficiency and training time, and across "
-        "scenarios P(MQF > IQF), P(MQF > best DDPG) and normalised IQM (measures a random policy once "
-        "per scenario into <log_folder>/random_policy.json)",
+        help="also the IQM tables (a bootstrap interval at 5+ seeds), sample efficiency and training "
+        "time, MQF against IQF and the paper's best DDPG-family method per scenario (Welch, Mann-Whitney), "
+        "and across scenarios P(MQF > IQF), P(MQF > best DDPG) and normalised IQM (measures a random "
+        "policy once per scenario into <log_folder>/random_policy.json)",
     )
     p.add_argument(
         "--per-seed", action="store_true", help="also each run's final values, one row per method and seed"
     )
     p.add_argument(
         "--protocol",
-        choices=("starts", "authors"),
+        choices=("starts", "authors", "stochastic"),
         default="starts",
-        help="which final evaluation a run's value is: final_evaluation.json (starts, the default) or "
-        "final_evaluation_authors.json (evaluate --protocol authors: one start, fresh candidates); "
-        "runs without that file are left out and named",
+        help="which final evaluation a run's value is: final_evaluation.json (starts, the default), "
+        "final_evaluation_authors.json (evaluate --protocol authors: one start, fresh candidates) or "
+        "final_evaluation_stochastic.json (evaluate --stochastic); runs without that file are left out and named",
     )
     p.add_argument("-o", "--output", default=None, help="Markdown file (default: print)")
     _add_include_unfinished(p)
