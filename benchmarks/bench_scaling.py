@@ -78,6 +78,8 @@ def time_gradient_step(cls, n_agents: int, layout: str, steps: int, repeats: int
         batch_size=512,
         policy_kwargs=dict(net_arch=[256, 256, 256], n_action_samples=1000),
         seed=0,
+        # MQF's figures in docs/benchmarks.md were measured with one network for all agents.
+        **({"share_parameters": True} if cls is MQF else {}),
     )
     model.learn(1024 * per_step)  # random actions only: fills the buffer
     model.train(gradient_steps=2, batch_size=512)  # warm-up

@@ -46,6 +46,7 @@ def main() -> None:
         batch_size=256,
         exploration_fraction=0.2,
         policy_kwargs=dict(net_arch=[128, 128]),
+        share_parameters=True,  # one network for all agents, as the run in docs/multi_agent.md
         seed=args.seed,
     )
     before = greedy_team_return(model, 20, seed=100)

@@ -35,7 +35,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_mqf.common.utils import indices_per_copy
 from sb3_mqf.zoo.checkpoints import checkpoint_steps, drop_history_after, save_checkpoint, save_history
-from sb3_mqf.zoo.errors import DamagedFileError, ZooError
+from sb3_mqf.zoo.errors import DamagedFileError, ZooError, one_line
 from sb3_mqf.zoo.run_folder import (
     BEST_MODEL,
     MONITOR_STEPS,
@@ -496,7 +496,7 @@ def make_callbacks(spec: Any) -> list[BaseCallback]:
                 f"callback {path!r}: no module named {missing!r} (is it on the Python path?)"
             ) from None
         except Exception as exc:  # the module's own code failed
-            raise ZooError(f"callback {path!r}: importing {module_name} failed: {_one_line(exc)}") from None
+            raise ZooError(f"callback {path!r}: importing {module_name} failed: {one_line(exc)}") from None
         cls = getattr(module, name, None)
         if not (isinstance(cls, type) and issubclass(cls, BaseCallback)):
             what = "nothing" if cls is None else f"a {type(cls).__name__}"
@@ -506,10 +506,5 @@ def make_callbacks(spec: Any) -> list[BaseCallback]:
         try:
             callbacks.append(cls(**kwargs))
         except Exception as exc:
-            raise ZooError(f"callback {path!r} with arguments {kwargs}: {_one_line(exc)}") from None
+            raise ZooError(f"callback {path!r} with arguments {kwargs}: {one_line(exc)}") from None
     return callbacks
-
-
-def _one_line(exc: BaseException) -> str:
-    text = " ".join(str(exc).split())[:300]
-    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__

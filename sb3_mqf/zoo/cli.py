@@ -19,9 +19,10 @@ from sb3_mqf.zoo.algos import ALGOS
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.evaluate import PROTOCOLS, evaluate_command
 from sb3_mqf.zoo.job import check_job_options
-from sb3_mqf.zoo.optimize import PRUNERS, SAMPLERS, optimize_command
+from sb3_mqf.zoo.optimize import optimize_command
 from sb3_mqf.zoo.plot import plot_command
 from sb3_mqf.zoo.report import report_command
+from sb3_mqf.zoo.study import PRUNERS, SAMPLERS
 from sb3_mqf.zoo.sweep import DEFAULT_MAX_RETRIES, sweep_command
 from sb3_mqf.zoo.tracking import TRACKERS
 from sb3_mqf.zoo.train import train
