@@ -20,6 +20,28 @@ from stable_baselines3.common.type_aliases import PyTorchObs
 from torch import nn
 
 
+def agent_rows(observation: Any, n_agents: int) -> tuple[Any, list[str] | None]:
+    """A PettingZoo dict of agent observations (a raw ``ParallelEnv``'s ``reset`` / ``step``) as
+    the agents layout's rows, in the dict's order (PettingZoo's ``env.agents``), with the names;
+    anything else passes unchanged, with ``None``.
+
+    :raises ValueError: when the dict does not hold one observation per agent of the policy
+    """
+    if not isinstance(observation, dict):
+        return observation, None
+    names = list(observation)
+    if len(names) != n_agents:
+        want = (
+            "one joint observation: np.concatenate([obs[a] for a in env.possible_agents])"
+            if n_agents == 1
+            else f"the observations of its {n_agents} agents"
+        )
+        raise ValueError(
+            f"predict got a dict of {len(names)} agents' observations {names}; this policy takes {want}"
+        )
+    return np.stack([np.asarray(observation[name], dtype=np.float32) for name in names]), names
+
+
 class AgentsPolicy(BasePolicy):
     """What the Q-functional and MADDPG policies share: agents, network settings, acting on agent rows.
 
@@ -103,6 +125,18 @@ class AgentsPolicy(BasePolicy):
     @abstractmethod
     def act(self, obs: th.Tensor, deterministic: bool) -> th.Tensor:
         """Scaled actions ``[B, n_agents, action_dim]`` of observations ``[B, n_agents, obs_dim]``."""
+
+    def predict(
+        self,
+        observation: np.ndarray | dict[str, np.ndarray],
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray | dict[str, np.ndarray], tuple[np.ndarray, ...] | None]:
+        """SB3's ``predict``; a PettingZoo dict of agent observations gets a dict of actions back."""
+        rows, names = agent_rows(observation, self.n_agents)
+        actions, state = super().predict(rows, state, episode_start, deterministic)
+        return (dict(zip(names, actions, strict=True)) if names else actions), state
 
     def forward(self, obs: th.Tensor, deterministic: bool = True) -> th.Tensor:
         return self._predict(obs, deterministic=deterministic)

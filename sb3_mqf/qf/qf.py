@@ -29,6 +29,7 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedul
 from stable_baselines3.common.utils import LinearSchedule, polyak_update
 from torch.nn import functional as F
 
+from sb3_mqf.common.policies import agent_rows
 from sb3_mqf.common.utils import (
     BudgetChecks,
     SameClassOnLoad,
@@ -362,12 +363,14 @@ class QF(SameClassOnLoad, BudgetChecks, OffPolicyAlgorithm):
         state: tuple[np.ndarray, ...] | None = None,
         episode_start: np.ndarray | None = None,
         deterministic: bool = False,
-    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+    ) -> tuple[np.ndarray | dict[str, np.ndarray], tuple[np.ndarray, ...] | None]:
         """Greedy action over the sampled set; with ``deterministic=False`` each row is replaced
         by a uniformly random action with probability ``exploration_rate`` (epsilon-greedy).
+        A PettingZoo dict of agent observations gets a dict of actions back.
 
         :raises ValueError: NaN or inf in the observation (the greedy action would be arbitrary)
         """
+        observation, names = agent_rows(observation, self.policy.n_agents)
         if isinstance(observation, np.ndarray) and not np.isfinite(observation).all():
             raise ValueError(
                 f"{type(self).__name__}.predict: the observation holds NaN or inf (rows "
@@ -385,7 +388,7 @@ class QF(SameClassOnLoad, BudgetChecks, OffPolicyAlgorithm):
                     low, high, size=(int(explore.sum()), *self.action_space.shape)
                 )
             actions = rows.reshape(actions.shape)
-        return actions, state
+        return (dict(zip(names, actions, strict=True)) if names else actions), state
 
     def learn(
         self: SelfQF,
