@@ -50,7 +50,6 @@ from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.run_folder import (
     BEST_MODEL,
     CHECKPOINT,
-    CONFIG,
     FINAL_EVALUATION,
     evaluation_file,
     history_file,
@@ -58,7 +57,7 @@ from sb3_mqf.zoo.run_folder import (
     model_file,
     write_final_evaluation,
 )
-from sb3_mqf.zoo.runs import find_run, numbered_runs, run_status
+from sb3_mqf.zoo.runs import find_run, latest_run_of_each_seed, run_status
 from sb3_mqf.zoo.stats import mean_ci
 
 __all__ = [
@@ -311,20 +310,6 @@ def _fmt(value: float) -> str:
     return "nan" if math.isnan(value) else f"{value:.4g}" if abs(value) < 1e4 else f"{value:.6g}"
 
 
-def _latest_run_of_every_seed(log_folder: str, algo: str, env_id: str) -> list[Path]:
-    """The latest run of each seed of ``algo`` on ``env_id`` (seeds in increasing order).
-
-    :raises ZooError: when there is none
-    """
-    latest: dict[int, Path] = {}
-    for _, path in numbered_runs(log_folder, algo, env_id):
-        if (path / CONFIG).is_file():
-            latest[int(load_config(path)["seed"])] = path  # numbered in order: later runs win
-    if not latest:
-        raise ZooError(f"no run of {algo} on {env_id} under {Path(log_folder) / algo}")
-    return [latest[seed] for seed in sorted(latest)]
-
-
 def evaluate_command(args: Any) -> int:
     """Run ``sb3-mqf evaluate`` from parsed arguments: one run, or with ``--all-seeds`` the
     latest run of every seed (as ``train --seeds`` made them), one after the other."""
@@ -335,7 +320,7 @@ def evaluate_command(args: Any) -> int:
     elif args.algo and args.env:
         get_algo(args.algo)
         if getattr(args, "all_seeds", False):
-            run_dirs = _latest_run_of_every_seed(args.log_folder, args.algo, args.env)
+            run_dirs = latest_run_of_each_seed(args.log_folder, args.algo, args.env)
         else:
             run_dirs = [find_run(args.log_folder, args.algo, args.env, args.exp_id)]
     else:

@@ -116,19 +116,24 @@ def find_run(log_folder: str | Path, algo: str, env_id: str, exp_id: int = 0) ->
 
 
 def latest_run_of_each_seed(
-    log_folder: str | Path, algo: str, env_id: str, seeds: Sequence[int]
+    log_folder: str | Path, algo: str, env_id: str, seeds: Sequence[int] | None = None
 ) -> list[Path]:
-    """The latest run of ``algo`` on ``env_id`` with each of ``seeds`` (in that order).
+    """The latest run of ``algo`` on ``env_id`` with each of ``seeds`` (in that order; ``None``:
+    every seed that has a run, in increasing order).
 
-    :raises ZooError: naming the seeds that have no run
+    :raises ZooError: naming the seeds that have no run (or saying there is none)
     """
     found: dict[int, Path] = {}
     for _, path in numbered_runs(log_folder, algo, env_id):
         if (path / CONFIG).is_file():
             found[int(load_config(path)["seed"])] = path  # later runs overwrite earlier ones
+    root = Path(log_folder) / algo
+    if seeds is None:
+        if not found:
+            raise ZooError(f"no run of {algo} on {env_id} under {root}")
+        seeds = sorted(found)
     missing = [s for s in seeds if s not in found]
     if missing:
-        root = Path(log_folder) / algo
         raise ZooError(f"no run of {algo} on {env_id} with seed(s) {missing} under {root}")
     return [found[s] for s in seeds]
 
