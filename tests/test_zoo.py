@@ -529,7 +529,7 @@ def test_reproduction_plan_cells_are_valid_and_listed_seed_by_seed(tmp_path):
         for line in (ROOT / "benchmarks/reproduction_plan.txt").read_text().splitlines()
         if line.strip() and not line.lstrip().startswith("#")
     ]
-    assert {tier for tier, *_ in lines} == {"1", "2", "3", "A"}
+    assert {tier for tier, *_ in lines} == {"1", "2", "3", "A", "F"}
     for _, env, budget, seeds, *algos in lines:
         assert int(seeds) in (3, 5)
         for algo in algos:
