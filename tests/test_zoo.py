@@ -60,9 +60,12 @@ TRAIN = [
 
 
 def _entries() -> list[tuple[str, str]]:
+    """(algo, env id) for every entry every algorithm reads (a variant reads another's file)."""
     out = []
-    for path in sorted(CONFIG_DIR.glob("*.yml")):
-        out += [(path.stem, env_id) for env_id in yaml.safe_load(path.read_text())]
+    for algo, spec in ALGOS.items():
+        out += [
+            (algo, env_id) for env_id in yaml.safe_load((CONFIG_DIR / f"{spec.config_stem}.yml").read_text())
+        ]
     return out
 
 
@@ -122,8 +125,26 @@ def test_paper_values_in_yamls():
     assert iddpg["PredatorPrey-ICPP-v0"]["train_freq"] == 10
     cddpg = yaml.safe_load((CONFIG_DIR / "cddpg.yml").read_text())
     assert cddpg["PredatorPrey-ICPP-v0"]["train_freq"] == 50 and cddpg[ENV]["train_freq"] == 10
-    maddpg = yaml.safe_load((CONFIG_DIR / "maddpg_team.yml").read_text())
+    maddpg = yaml.safe_load((CONFIG_DIR / "maddpg.yml").read_text())
     assert maddpg["MultiWalkerLegs-2A1W-v0"]["critic_learning_rate"] == 1e-2
+
+
+def test_a_variant_reads_its_base_file_with_its_key_set(tmp_path):
+    """maddpg_team is maddpg.yml with reward: team in every entry, a --conf-file's too; no YAML
+    in zoo_configs/ is read by no algorithm."""
+    from sb3_mqf.zoo.hyperparams import load_entry
+
+    for variant, base in (("maddpg_team", "maddpg"), ("matd3_team", "matd3")):
+        for env_id in yaml.safe_load((CONFIG_DIR / f"{base}.yml").read_text()):
+            entry, path = load_entry(variant, env_id)
+            base_entry, base_path = load_entry(base, env_id)
+            assert path == base_path and base_entry["reward"] == "individual"
+            assert entry == {**base_entry, "reward": "team"}
+    mine = tmp_path / "mine.yml"
+    mine.write_text((CONFIG_DIR / "maddpg.yml").read_text())
+    assert load_entry("maddpg_team", ENV, mine)[0]["reward"] == "team"
+    read = {spec.config_stem for spec in ALGOS.values()}
+    assert {path.stem for path in CONFIG_DIR.glob("*.yml")} == read
 
 
 def test_parse_overrides():
@@ -495,9 +516,10 @@ def test_every_algorithm_reads_its_yaml_from_the_installed_package():
     package = resources.files("sb3_mqf.zoo_configs")
     assert CONFIG_DIR == Path(str(package))
     for algo in ALGOS:
-        assert package.joinpath(f"{algo}.yml").is_file(), algo
+        stem = ALGOS[algo].config_stem
+        assert package.joinpath(f"{stem}.yml").is_file(), algo
         _, path = load_entry(algo, ENV)
-        assert path == CONFIG_DIR / f"{algo}.yml"
+        assert path == CONFIG_DIR / f"{stem}.yml"
 
 
 def test_the_version_is_pyprojects_as_installed():

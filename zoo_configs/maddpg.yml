@@ -1,7 +1,8 @@
 # MADDPG-Ind (agents layout, individual rewards)
 # Hyperparameters of the paper's appendix tables, rl-baselines3-zoo format.
 #
-# reward: individual selects the variant; MADDPG-Team is zoo_configs/maddpg_team.yml (--algo maddpg_team).
+# reward: individual selects the variant; --algo maddpg_team (MADDPG-Team) reads this file with
+# reward: team (sb3_mqf/zoo/algos.py).
 # Appendix: gamma 0.99, learning starts 10 000, buffer 5e5, batch 512, Adam, lr 1e-3 for
 # actors and critics (critics 1e-2 on the walker legs), tau 0.01, 3 x 256, one update every
 # 50 steps. learning_rate is the actors', critic_learning_rate the critics'.

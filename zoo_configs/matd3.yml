@@ -3,8 +3,8 @@
 # delayed actor updates) is not one of the paper's methods; there is no paper number to
 # compare with. rl-baselines3-zoo format.
 #
-# reward: individual selects the variant; MATD3-Team is zoo_configs/matd3_team.yml
-# (--algo matd3_team).
+# reward: individual selects the variant; --algo matd3_team (MATD3-Team) reads this file with
+# reward: team (sb3_mqf/zoo/algos.py).
 # Where the values come from:
 # - MADDPG's paper settings, as in zoo_configs/maddpg.yml (same budgets, networks, rates
 #   and seeds): gamma 0.99, learning starts 10 000, buffer 5e5, batch 512, Adam, lr 1e-3

@@ -7,8 +7,11 @@ own names and files, so that each cell of the paper's tables is one
 ``--algo``: ``mqf`` (VDN mixer) and ``mqf_qmix`` (``mixer: qmix``),
 ``maddpg`` (MADDPG-Ind, ``reward: individual``) and ``maddpg_team``
 (``reward: team``); ``mqf_authors`` and ``iqf_authors`` are presets that run as the
-authors' code did (``zoo_configs/mqf_authors.yml`` cites each setting). The variant argument is written in the YAML entry, never
-hidden here, so the saved ``config.yml`` of a run says exactly what ran.
+authors' code did (``zoo_configs/mqf_authors.yml`` cites each setting). A variant whose
+file would repeat another's but for one key reads that file (:attr:`AlgoSpec.config`)
+with the key set here (:attr:`AlgoSpec.variant`): ``maddpg_team`` is ``maddpg.yml`` with
+``reward: team``, ``matd3_team`` ``matd3.yml`` likewise. Either way the saved
+``config.yml`` of a run records every key that ran.
 
 Classes are named by their import path and imported on first use, so an
 algorithm the installed package lacks is one line of error
@@ -35,6 +38,8 @@ class AlgoSpec:
     :param label: the method's name in the paper's tables and in plots
     :param description: one line for ``sb3-mqf train --help`` and error messages
     :param beyond_paper: a method the paper does not compare (``report`` says so under its tables)
+    :param config: stem of the YAML file in ``zoo_configs/`` (default: ``name``)
+    :param variant: ``(key, value)`` pairs set over every entry of that file
     """
 
     name: str
@@ -42,6 +47,13 @@ class AlgoSpec:
     label: str
     description: str
     beyond_paper: bool = False
+    config: str = ""
+    variant: tuple[tuple[str, Any], ...] = ()
+
+    @property
+    def config_stem(self) -> str:
+        """The YAML file this algorithm reads, ``zoo_configs/<config_stem>.yml``."""
+        return self.config or self.name
 
     def load_class(self) -> type:
         """Import and return the algorithm class.
@@ -75,9 +87,24 @@ ALGOS: dict[str, AlgoSpec] = {
         AlgoSpec("mqf_authors", "sb3_mqf:MQF", "MQF-authors", "MQF with the authors' code's settings"),
         AlgoSpec("mqf_qmix_pymarl", "sb3_mqf:MQF", "MQF-QMIX-pymarl", "MQF-QMIX with pymarl's recipe"),
         AlgoSpec("maddpg", "sb3_mqf:MADDPG", "MADDPG-Ind", "MADDPG trained on individual rewards"),
-        AlgoSpec("maddpg_team", "sb3_mqf:MADDPG", "MADDPG-Team", "MADDPG trained on the team reward"),
+        AlgoSpec(
+            "maddpg_team",
+            "sb3_mqf:MADDPG",
+            "MADDPG-Team",
+            "MADDPG trained on the team reward",
+            config="maddpg",
+            variant=(("reward", "team"),),
+        ),
         AlgoSpec("matd3", "sb3_mqf:MATD3", "MATD3-Ind", "MATD3 on individual rewards", beyond_paper=True),
-        AlgoSpec("matd3_team", "sb3_mqf:MATD3", "MATD3-Team", "MATD3 on the team reward", beyond_paper=True),
+        AlgoSpec(
+            "matd3_team",
+            "sb3_mqf:MATD3",
+            "MATD3-Team",
+            "MATD3 on the team reward",
+            beyond_paper=True,
+            config="matd3",
+            variant=(("reward", "team"),),
+        ),
         AlgoSpec("facmac", "sb3_mqf:FACMAC", "FACMAC", "per-agent critics mixed by QMIX", beyond_paper=True),
     )
 }

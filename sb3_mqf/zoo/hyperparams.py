@@ -22,6 +22,7 @@ from typing import Any
 
 import yaml
 
+from sb3_mqf.zoo.algos import ALGOS
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.safe_eval import safe_eval
 
@@ -167,7 +168,9 @@ def _coerce(value: Any) -> Any:
 def load_entry(algo: str, env_id: str, conf_file: str | Path | None = None) -> tuple[dict[str, Any], Path]:
     """The YAML entry of ``env_id`` for ``algo`` (a copy), and the file it came from.
 
-    :param algo: algorithm name; the file is ``CONFIG_DIR / f"{algo}.yml"`` unless ``conf_file``
+    :param algo: algorithm name; the file is ``zoo_configs/<stem>.yml`` of its registry entry
+        (:attr:`~sb3_mqf.zoo.algos.AlgoSpec.config_stem`) unless ``conf_file``; the entry's
+        ``variant`` keys are set over the entry read, from either file
     :param env_id: the entry's key; an id the file does not list gets its ``default`` entry, if any
     :param conf_file: another YAML file in the same format (rl-zoo's ``--conf-file``)
     :raises ZooError: missing or malformed file, or no entry for ``env_id`` (the message lists the entries)
@@ -177,7 +180,9 @@ def load_entry(algo: str, env_id: str, conf_file: str | Path | None = None) -> t
     entry = data[key]
     if not isinstance(entry, dict):
         raise ZooError(f"{path}: entry {key!r} must be a mapping of hyperparameters")
-    return {str(k): _coerce(v) for k, v in entry.items()}, path
+    spec = ALGOS.get(algo)
+    variant = dict(spec.variant) if spec is not None else {}
+    return {**{str(k): _coerce(v) for k, v in entry.items()}, **variant}, path
 
 
 def entry_key(algo: str, env_id: str, conf_file: str | Path | None = None) -> str:
@@ -197,7 +202,9 @@ def _entry_key(data: dict[Any, Any], env_id: str, path: Path) -> str:
 
 
 def _load_file(algo: str, conf_file: str | Path | None) -> tuple[dict[Any, Any], Path]:
-    path = Path(conf_file) if conf_file is not None else CONFIG_DIR / f"{algo}.yml"
+    spec = ALGOS.get(algo)
+    stem = spec.config_stem if spec is not None else algo
+    path = Path(conf_file) if conf_file is not None else CONFIG_DIR / f"{stem}.yml"
     if not path.is_file():
         raise ZooError(f"hyperparameter file {path} not found (pass one with --conf-file)")
     try:
