@@ -17,7 +17,7 @@ from typing import Any, NoReturn
 
 from sb3_mqf.zoo.algos import ALGOS
 from sb3_mqf.zoo.errors import ZooError
-from sb3_mqf.zoo.evaluate import PROTOCOLS, evaluate_command
+from sb3_mqf.zoo.evaluate import add_evaluate_parser
 from sb3_mqf.zoo.job import check_job_options
 from sb3_mqf.zoo.optimize import optimize_command
 from sb3_mqf.zoo.plot import plot_command
@@ -207,91 +207,6 @@ def _train(args: argparse.Namespace) -> int:
     if args.progress is None:
         args.progress = sys.stdout.isatty()
     return train(args)
-
-
-def _add_evaluate(sub: Any) -> None:
-    p = sub.add_parser(
-        "evaluate",
-        help="evaluate a trained run greedily and print team reward and metrics with 95%% CIs",
-        description="Greedy test episodes of a run's final model (the paper uses 10 000). Prints the mean "
-        "and the 95% t-interval over episodes of the team reward and the scenario's metrics, and writes "
-        "them to <run>/final_evaluation.json (used by `report`); those of --load-best and --load-checkpoint "
-        "go to <run>/evaluation_<model>.json, which `report` does not read. --protocol authors plays the "
-        "authors' walker test instead (one env copy, so one start per run; 10 episodes; fresh candidate "
-        "actions at every step) and writes <run>/final_evaluation_authors.json, which `report --protocol authors` reads.",
-    )
-    p.add_argument("run_dir", nargs="?", default=None, help="run folder (or --algo/--env/--exp-id)")
-    p.add_argument("--algo", default=None)
-    p.add_argument("--env", default=None)
-    p.add_argument("--exp-id", type=int, default=0, help="run number (0: the latest)")
-    p.add_argument(
-        "--all-seeds",
-        action="store_true",
-        help="with --algo/--env: evaluate the latest run of every seed (train --seeds makes one per seed)",
-    )
-    p.add_argument("-f", "--log-folder", default="logs")
-    p.add_argument(
-        "-n",
-        "--n-episodes",
-        type=int,
-        default=None,
-        help="test episodes (default 100; 10 with --protocol authors)",
-    )
-    p.add_argument("--n-envs", type=int, default=1, help="env copies playing episodes in parallel")
-    p.add_argument(
-        "--seed",
-        type=int,
-        default=0,
-        help="seed of the test env copies (copy c: seed + c; final_evaluation.json records it as env_seed), "
-        "and with --protocol authors of torch, which draws the candidate actions",
-    )
-    p.add_argument(
-        "--protocol",
-        choices=list(PROTOCOLS),
-        default="starts",
-        help="starts (default): --n-envs copies, one walker start each, the policy's fixed candidate set, "
-        "to final_evaluation.json; authors: the authors' walker test, one env copy (one start per run), "
-        "fresh candidate actions at every step, no epsilon, to final_evaluation_authors.json "
-        "(--n-envs must be 1); stochastic (= --stochastic): acting as in training, to "
-        "final_evaluation_stochastic.json",
-    )
-    p.add_argument(
-        "--stochastic",
-        dest="protocol",
-        action="store_const",
-        const="stochastic",
-        help="rl-zoo's: act as in training (epsilon, fresh candidates) = --protocol stochastic, "
-        "written to final_evaluation_stochastic.json",
-    )
-    p.add_argument("--gif", default=None, metavar="PATH", help="also write an animation of one episode")
-    p.add_argument("--fps", type=int, default=20, help="frames per second of --gif")
-    which = p.add_mutually_exclusive_group()
-    which.add_argument(
-        "--checkpoint",
-        "--load-last-checkpoint",
-        dest="checkpoint",
-        action="store_true",
-        help="evaluate the last checkpoint (checkpoint.zip), not the final model",
-    )
-    which.add_argument(
-        "--load-checkpoint",
-        type=int,
-        default=None,
-        metavar="STEPS",
-        help="evaluate rl_model_<STEPS>_steps.zip (STEPS in env steps; train with --keep-checkpoints)",
-    )
-    which.add_argument("--load-best", action="store_true", help="evaluate best_model.zip")
-    p.add_argument(
-        "--no-save", action="store_true", help="do not write final_evaluation.json (or the protocol's file)"
-    )
-    p.add_argument("--device", default="auto")
-    p.add_argument(
-        "--trust-env",
-        action="store_true",
-        help="import the env factory a run folder's config.yml names even from a package other than "
-        "pettingzoo, mpe2 or sb3_mqf (importing a module runs its code)",
-    )
-    p.set_defaults(func=evaluate_command)
 
 
 def _add_plot(sub: Any) -> None:
@@ -516,7 +431,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub.required = True
     _add_train(sub)
-    _add_evaluate(sub)
+    add_evaluate_parser(sub)
     _add_plot(sub)
     _add_report(sub)
     _add_optimize(sub)

@@ -31,14 +31,19 @@ really reset with (``env_seed``), the candidate set (``fixed``, ``fresh``, or
 ``null`` for an actor), the team return of every episode (``episode_returns``) and the
 scenario's metrics of every episode (``episode_metrics``), so any interval can be recomputed.
 ``--all-seeds`` evaluates the latest run of every seed of ``--algo`` on ``--env``.
+
+After the test episodes, ``--gif``, ``--video`` (an MP4 in ``<run>/videos/``) and ``--render``
+(a live window; off by default, ``--no-render`` being rl-zoo's spelling of that) play one env copy
+once more and show its captioned frames (:mod:`sb3_mqf.zoo.recording`, :func:`record_episodes`).
 """
 
 from __future__ import annotations
 
 import math
+import re
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -47,6 +52,16 @@ from sb3_mqf.zoo.build import check_device, make_env
 from sb3_mqf.zoo.checkpoints import history, load_algorithm
 from sb3_mqf.zoo.env_ids import check_run_env
 from sb3_mqf.zoo.errors import ZooError
+from sb3_mqf.zoo.recording import (
+    GifSink,
+    LiveWindow,
+    Playback,
+    Sink,
+    VideoSink,
+    check_display,
+    check_video,
+    play,
+)
 from sb3_mqf.zoo.run_folder import (
     BEST_MODEL,
     CHECKPOINT,
@@ -60,19 +75,20 @@ from sb3_mqf.zoo.run_folder import (
 from sb3_mqf.zoo.runs import find_run, latest_run_of_each_seed, run_status
 from sb3_mqf.zoo.stats import mean_ci
 
-if TYPE_CHECKING:
-    from numpy.typing import ArrayLike
-
 __all__ = [
     "PROTOCOLS",
+    "VIDEO_FOLDER",
     "FreshCandidates",
+    "add_evaluate_parser",
     "choose_model",
     "default_episodes",
     "evaluate_command",
     "evaluate_episodes",
     "evaluate_run",
     "load_model",
+    "record_episodes",
     "summarize",
+    "video_path",
     "write_gif",
 ]
 
@@ -83,6 +99,8 @@ PROTOCOLS = {
     "stochastic": "--n-envs env copies, the policy's training-time action (rl-zoo's --stochastic): "
     "epsilon at its final value and fresh candidates for the Q-functionals",
 }
+#: The folder of a run that ``--video`` writes to when ``--video-folder`` is not given.
+VIDEO_FOLDER = "videos"
 #: Test episodes when ``-n`` is not given: the default here, and the authors' 10.
 _DEFAULT_EPISODES = {"starts": 100, "authors": 10, "stochastic": 100}
 
@@ -233,14 +251,7 @@ def evaluate_episodes(
         loaded = load_model(run_dir, config, env, checkpoint, device, model)
         env.seed(seed)  # undo the load's reseeding: the starts are --seed's
         env_seed = seed
-        candidates = _has_candidates(loaded)
-        if fresh and candidates:
-            import torch
-
-            torch.manual_seed(seed if sample_seed is None else sample_seed)  # after the load's seeding
-            actor: Any = FreshCandidates(loaded)
-        else:
-            actor = loaded
+        actor, candidates = _actor(loaded, protocol, seed if sample_seed is None else sample_seed)
         episodes = collect_episodes(actor, env, n_episodes, deterministic=protocol != "stochastic")
     finally:
         env.close()
@@ -278,6 +289,49 @@ def evaluate_run(
     return summarize(episodes)
 
 
+def _actor(loaded: Any, protocol: str, seed: int) -> tuple[Any, bool]:
+    """What plays under ``protocol``: the model, or for ``authors`` its greedy action over fresh
+    candidates (torch seeded with ``seed``, after the load's seeding); and whether it has candidates."""
+    candidates = _has_candidates(loaded)
+    if protocol == "authors" and candidates:
+        import torch
+
+        torch.manual_seed(seed)
+        return FreshCandidates(loaded), candidates
+    return loaded, candidates
+
+
+def record_episodes(
+    run_dir: str | Path,
+    sinks: list[Sink],
+    seed: int = 0,
+    model_name: str | None = None,
+    protocol: str = "starts",
+    n_frames: int | None = None,
+    device: str = "auto",
+) -> Playback:
+    """Play one env copy (seed ``seed``) acting as ``protocol`` does and send its captioned frames
+    (``render_mode="rgb_array"``) to ``sinks``: one episode, or ``n_frames`` frames
+    (:func:`~sb3_mqf.zoo.recording.play`). The sinks are closed, a failure leaving no half-written file."""
+    complete, env = False, None
+    try:
+        _check_protocol(protocol, 1)
+        run_dir = Path(run_dir)
+        config = load_config(run_dir)
+        env = make_env(config["algo"], config["env"], config["hyperparams"], 1, seed, "rgb_array")
+        loaded = load_model(run_dir, config, env, device=device, model=model_name)
+        env.seed(seed)  # undo the load's reseeding, as evaluate_episodes does
+        actor, _ = _actor(loaded, protocol, seed)
+        played = play(actor, env, sinks, n_frames, deterministic=protocol != "stochastic")
+        complete = True
+        return played
+    finally:
+        if env is not None:
+            env.close()
+        for sink in sinks:
+            sink.close(complete)
+
+
 def write_gif(
     run_dir: str | Path,
     path: str | Path,
@@ -286,31 +340,204 @@ def write_gif(
     checkpoint: bool = False,
     model_name: str | None = None,
 ) -> int:
-    """Write an animation of one greedy episode (``render_mode="rgb_array"``); returns the frame count."""
-    import imageio
+    """Write an animation of one greedy episode, captioned with the step and team reward; returns the
+    frame count."""
+    config = load_config(Path(run_dir))
+    name = model_name or (CHECKPOINT if checkpoint else model_file(config["env"]))
+    return len(record_episodes(run_dir, [GifSink(path, fps)], seed, name).captions)
 
-    run_dir = Path(run_dir)
-    config = load_config(run_dir)
-    env = make_env(config["algo"], config["env"], config["hyperparams"], 1, seed, "rgb_array")
-    try:
-        model = load_model(run_dir, config, env, checkpoint, model=model_name)
-        obs = env.reset()
-        frames: list[ArrayLike] = [np.asarray(env.env_method("render", indices=[0])[0])]  # imageio's type
-        while True:
-            actions, _ = model.predict(obs, deterministic=True)
-            obs, _, _, infos = env.step(actions)
-            if "episode" in infos[0]:  # copy 0 reports at its first index, 0
-                break  # the copy has already been reset: its last frame would show the next episode
-            frames.append(np.asarray(env.env_method("render", indices=[0])[0]))
-    finally:
-        env.close()
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    imageio.mimsave(str(path), frames, duration=1000.0 / fps, loop=0)
-    return len(frames)
+
+def video_path(
+    run_dir: Path, config: dict[str, Any], model_name: str, protocol: str, seed: int, folder: str | None
+) -> Path:
+    """``<folder or run/videos>/<algo>_<run>_<model>[_<protocol>]_seed<seed>.mp4``: distinct per run,
+    model and protocol, so ``--all-seeds`` into one ``--video-folder`` overwrites nothing."""
+    model = "final" if model_name == model_file(config["env"]) else Path(model_name).stem
+    parts = [str(config["algo"]), run_dir.name, model] + ([protocol] if protocol != "starts" else [])
+    name = re.sub(r"[^\w.-]+", "-", "_".join(parts))
+    return (Path(folder) if folder else run_dir / VIDEO_FOLDER) / f"{name}_seed{seed}.mp4"
+
+
+def _check_recording(args: Any) -> None:
+    """The options of --gif / --video / --render, checked before any episode is played.
+
+    :raises ZooError: a bad --fps, --video-length or path, no ffmpeg for --video, no display for --render
+    """
+    gif, video, render = args.gif, _wants_video(args), getattr(args, "render", False)
+    length = getattr(args, "video_length", None)
+    if (gif or video or render) and getattr(args, "fps", 20) < 1:
+        raise ZooError(f"--fps must be >= 1, got {args.fps}")
+    if gif and (Path(gif).is_dir() or not Path(gif).parent.is_dir()):
+        raise ZooError(f"--gif {gif}: name a file in an existing folder")
+    if length is not None and not (gif or video or render):
+        raise ZooError(
+            f"--video-length {length} sets how long --video, --gif or --render play: add one of them"
+        )
+    if length is not None and length < 1:
+        raise ZooError(f"--video-length must be >= 1 (frames, one per env step), got {length}")
+    folder = getattr(args, "video_folder", None)
+    if folder and Path(folder).exists() and not Path(folder).is_dir():
+        raise ZooError(f"--video-folder {folder} is a file: name a folder (made if missing)")
+    if video:
+        check_video()
+    if render:
+        check_display()
+
+
+def _wants_video(args: Any) -> bool:
+    return bool(getattr(args, "video", False) or getattr(args, "video_folder", None))
+
+
+def _record(args: Any, run_dir: Path, config: dict[str, Any], model_name: str, protocol: str) -> None:
+    """Play the episode(s) of --gif / --video / --render once, into each of them."""
+    sinks: list[Sink] = []
+    video = None
+    if args.gif:
+        sinks.append(GifSink(args.gif, args.fps))
+    if _wants_video(args):
+        video = video_path(
+            run_dir, config, model_name, protocol, args.seed, getattr(args, "video_folder", None)
+        )
+        sinks.append(VideoSink(video, args.fps))
+    if getattr(args, "render", False):
+        sinks.append(LiveWindow(args.fps, f"{config['algo']} on {config['env']} ({run_dir.name})"))
+    if not sinks:
+        return
+    played = record_episodes(
+        run_dir, sinks, args.seed, model_name, protocol, getattr(args, "video_length", None), args.device
+    )
+    n = len(played.captions)
+    if args.gif:
+        print(f"wrote {args.gif} ({n} frames)")
+    if video is not None:
+        print(f"wrote {video} ({n} frames, {played.size[0]}x{played.size[1]}, {args.fps} fps)")
+    if getattr(args, "render", False):
+        print(f"showed {n} frames in a window")
 
 
 def _fmt(value: float) -> str:
     return "nan" if math.isnan(value) else f"{value:.4g}" if abs(value) < 1e4 else f"{value:.6g}"
+
+
+def add_evaluate_parser(sub: Any) -> None:
+    """Add ``evaluate`` and its flags to the CLI's subparsers (``sub``)."""
+    p = sub.add_parser(
+        "evaluate",
+        help="evaluate a trained run greedily and print team reward and metrics with 95%% CIs",
+        description="Greedy test episodes of a run's final model (the paper uses 10 000). Prints the mean "
+        "and the 95% t-interval over episodes of the team reward and the scenario's metrics, and writes "
+        "them to <run>/final_evaluation.json (used by `report`); those of --load-best and --load-checkpoint "
+        "go to <run>/evaluation_<model>.json, which `report` does not read. --protocol authors plays the "
+        "authors' walker test instead (one env copy, so one start per run; 10 episodes; fresh candidate "
+        "actions at every step) and writes <run>/final_evaluation_authors.json, which `report --protocol authors` reads.",
+    )
+    p.add_argument("run_dir", nargs="?", default=None, help="run folder (or --algo/--env/--exp-id)")
+    p.add_argument("--algo", default=None)
+    p.add_argument("--env", default=None)
+    p.add_argument("--exp-id", type=int, default=0, help="run number (0: the latest)")
+    p.add_argument(
+        "--all-seeds",
+        action="store_true",
+        help="with --algo/--env: evaluate the latest run of every seed (train --seeds makes one per seed)",
+    )
+    p.add_argument("-f", "--log-folder", default="logs")
+    p.add_argument(
+        "-n",
+        "--n-episodes",
+        type=int,
+        default=None,
+        help="test episodes (default 100; 10 with --protocol authors)",
+    )
+    p.add_argument("--n-envs", type=int, default=1, help="env copies playing episodes in parallel")
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="seed of the test env copies (copy c: seed + c; final_evaluation.json records it as env_seed), "
+        "and with --protocol authors of torch, which draws the candidate actions",
+    )
+    p.add_argument(
+        "--protocol",
+        choices=list(PROTOCOLS),
+        default="starts",
+        help="starts (default): --n-envs copies, one walker start each, the policy's fixed candidate set, "
+        "to final_evaluation.json; authors: the authors' walker test, one env copy (one start per run), "
+        "fresh candidate actions at every step, no epsilon, to final_evaluation_authors.json "
+        "(--n-envs must be 1); stochastic (= --stochastic): acting as in training, to "
+        "final_evaluation_stochastic.json",
+    )
+    p.add_argument(
+        "--stochastic",
+        dest="protocol",
+        action="store_const",
+        const="stochastic",
+        help="rl-zoo's: act as in training (epsilon, fresh candidates) = --protocol stochastic, "
+        "written to final_evaluation_stochastic.json",
+    )
+    p.add_argument(
+        "--gif", default=None, metavar="PATH", help="also write an animation of one episode (captioned)"
+    )
+    p.add_argument(
+        "--video",
+        action="store_true",
+        help="also write an MP4 (H.264, imageio-ffmpeg) of one episode to --video-folder; each frame "
+        "carries the episode, the env step and the team reward so far",
+    )
+    p.add_argument(
+        "--video-folder",
+        default=None,
+        metavar="DIR",
+        help=f"folder of --video (default: <run>/{VIDEO_FOLDER}/; giving it implies --video)",
+    )
+    p.add_argument(
+        "--video-length",
+        type=int,
+        default=None,
+        metavar="STEPS",
+        help="frames (env steps) that --video, --gif and --render play (default: one episode; "
+        "more plays on into the next episodes)",
+    )
+    p.add_argument(
+        "--render",
+        action="store_true",
+        help="also show the episode live in a window, after the test episodes (the frames of --video); "
+        "off by default, unlike rl-zoo's enjoy, as evaluate plays many episodes, often headless; needs "
+        "a display",
+    )
+    p.add_argument(
+        "--no-render",
+        dest="render",
+        action="store_false",
+        help="rl-zoo's flag; here the default: evaluate plays its test episodes without a window",
+    )
+    p.add_argument("--fps", type=int, default=20, help="frames per second of --gif, --video and --render")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument(
+        "--checkpoint",
+        "--load-last-checkpoint",
+        dest="checkpoint",
+        action="store_true",
+        help="evaluate the last checkpoint (checkpoint.zip), not the final model",
+    )
+    which.add_argument(
+        "--load-checkpoint",
+        type=int,
+        default=None,
+        metavar="STEPS",
+        help="evaluate rl_model_<STEPS>_steps.zip (STEPS in env steps; train with --keep-checkpoints)",
+    )
+    which.add_argument("--load-best", action="store_true", help="evaluate best_model.zip")
+    p.add_argument(
+        "--no-save", action="store_true", help="do not write final_evaluation.json (or the protocol's file)"
+    )
+    p.add_argument("--device", default="auto")
+    p.add_argument(
+        "--trust-env",
+        action="store_true",
+        help="import the env factory a run folder's config.yml names even from a package other than "
+        "pettingzoo, mpe2 or sb3_mqf (importing a module runs its code)",
+    )
+    p.set_defaults(func=evaluate_command)
 
 
 def evaluate_command(args: Any) -> int:
@@ -330,6 +557,7 @@ def evaluate_command(args: Any) -> int:
         raise ZooError(
             "evaluate needs a run folder, or --algo and --env (with -f and --exp-id or --all-seeds)"
         )
+    _check_recording(args)
     if args.gif and len(run_dirs) > 1:
         raise ZooError("--gif writes one file: evaluate one run (--exp-id), not --all-seeds")
     return max(_evaluate_run_dir(args, run_dir) for run_dir in run_dirs)
@@ -342,10 +570,6 @@ def _evaluate_run_dir(args: Any, run_dir: Path) -> int:
         raise ZooError("--n-episodes and --n-envs must be >= 1")
     if args.seed < 0:
         raise ZooError(f"--seed must be >= 0 (the copies' seeds are seed + copy), got {args.seed}")
-    if args.gif and getattr(args, "fps", 20) < 1:
-        raise ZooError(f"--fps must be >= 1, got {args.fps}")
-    if args.gif and (Path(args.gif).is_dir() or not Path(args.gif).parent.is_dir()):
-        raise ZooError(f"--gif {args.gif}: name a file in an existing folder")
     _check_protocol(protocol, args.n_envs)
     check_device(args.device)
     import torch
@@ -402,9 +626,7 @@ def _evaluate_run_dir(args: Any, run_dir: Path) -> int:
         write_final_evaluation(run_dir, out, name)
         if protocol != "starts":
             print(f"wrote {run_dir / name} (report reads {FINAL_EVALUATION} only)")
-    if args.gif:
-        frames = write_gif(run_dir, args.gif, args.seed, args.fps, model_name=model_name)
-        print(f"wrote {args.gif} ({frames} frames)")
+    _record(args, run_dir, config, model_name, protocol)
     status = run_status(run_dir, config)
     if status != "complete":
         print(f"note: {run_dir} is unfinished ({status}); report and plot leave it out", file=sys.stderr)
