@@ -14,7 +14,7 @@ from sb3_mqf.common.action_sampling import ActionSampler
 from sb3_mqf.zoo import evaluate
 from sb3_mqf.zoo.cli import main
 from sb3_mqf.zoo.evaluate import evaluate_episodes
-from sb3_mqf.zoo.run_folder import evaluation_file, load_config, read_final_evaluation
+from sb3_mqf.zoo.run_folder import RunFolder, evaluation_file, load_config
 
 ENV = "LandmarkCapture-2A2L-v0"
 EPISODE_STEPS = 50  # 2A2L episodes never end early
@@ -129,7 +129,7 @@ def test_starts_is_the_default_and_records_protocol_copies_and_returns(run, draw
     assert [(c["n_envs"], c["seed"]) for c in env_copies] == [(2, 1000)]
     # one greedy step for both copies per env step, all over the fixed set
     assert draws == {"sample": 0, "evaluation_set": 2 * EPISODE_STEPS}
-    result = read_final_evaluation(run)
+    result = RunFolder(run).read_final_evaluation()
     assert result["protocol"] == "starts" and result["n_envs"] == 2 and result["candidate_set"] == "fixed"
     assert result["seed"] == 1000 and result["model"] == f"{ENV}.zip"
     # Loading the model reseeds the copies with the run's training seed; evaluate seeds them again
@@ -161,12 +161,12 @@ def test_authors_protocol_plays_one_copy_ten_episodes_with_fresh_candidates(run,
     assert np.array_equal(env_copies[0]["first"], _first_observation(run, 1, 7))
     # a fresh draw at every step of the 10 episodes, never the fixed set
     assert draws == {"sample": 10 * EPISODE_STEPS, "evaluation_set": 0}
-    result = read_final_evaluation(run, "final_evaluation_authors.json")
+    result = RunFolder(run).read_final_evaluation("final_evaluation_authors.json")
     assert result["protocol"] == "authors" and result["n_envs"] == 1 and result["candidate_set"] == "fresh"
     assert result["seed"] == result["env_seed"] == 7
     _check_returns(result, 10)
     assert (run / "final_evaluation.json").read_text() == default  # the default file is left as it was
-    assert read_final_evaluation(run)["protocol"] == "starts"
+    assert RunFolder(run).read_final_evaluation()["protocol"] == "starts"
 
 
 def test_fresh_candidates_follow_the_seed_and_the_fixed_set_does_not(run, env_copies):
@@ -241,8 +241,8 @@ def test_report_reads_the_default_file_old_or_new(run, capsys):
     logs = run.parents[1]
     assert main(["evaluate", str(run), "-n", "2", "--device", "cpu"]) == 0
     assert main(["evaluate", str(run), "--protocol", "authors", "-n", "3", "--device", "cpu"]) == 0
-    default = read_final_evaluation(run)
-    authors = read_final_evaluation(run, "final_evaluation_authors.json")
+    default = RunFolder(run).read_final_evaluation()
+    authors = RunFolder(run).read_final_evaluation("final_evaluation_authors.json")
     assert default["metrics"]["reward"]["mean"] != authors["metrics"]["reward"]["mean"]
     capsys.readouterr()
 
@@ -274,7 +274,7 @@ def test_report_reads_the_authors_protocol_when_asked_and_names_runs_without_it(
         for old in (folder / name).glob("final_evaluation*.json"):
             old.unlink()
     assert cli(["evaluate", str(folder / "with"), "--protocol", "authors", "-n", "2", "--seed", "5"]) == 0
-    authors = read_final_evaluation(folder / "with", "final_evaluation_authors.json")
+    authors = RunFolder(folder / "with").read_final_evaluation("final_evaluation_authors.json")
     capsys.readouterr()
     assert cli(["report", "-f", str(folder), "--protocol", "authors", "--per-seed"]) == 0
     out, err = capsys.readouterr()
@@ -284,7 +284,7 @@ def test_report_reads_the_authors_protocol_when_asked_and_names_runs_without_it(
 
 def test_the_file_keeps_every_episode_s_metrics(run):
     assert main(["evaluate", str(run), "-n", "3", "--seed", "1000", "--device", "cpu"]) == 0
-    result = read_final_evaluation(run)
+    result = RunFolder(run).read_final_evaluation()
     metrics = result["episode_metrics"]
     assert set(metrics) == set(result["metrics"]) - {"reward"}
     for name, values in metrics.items():

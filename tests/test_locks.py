@@ -16,7 +16,7 @@ import pytest
 
 from sb3_mqf.zoo import locks
 from sb3_mqf.zoo.errors import ZooError
-from sb3_mqf.zoo.locks import LOCK, RunLock, lock_holder
+from sb3_mqf.zoo.locks import LOCK, RunLock
 
 FOREIGN = "some-other-node"
 
@@ -56,11 +56,11 @@ def test_a_foreign_lock_with_a_fresh_heartbeat_is_refused(tmp_path):
 
 
 def test_lock_holder_agrees_with_the_heartbeat(tmp_path):
-    assert lock_holder(tmp_path) is None
+    assert RunLock(tmp_path).holder() is None
     _foreign_lock(tmp_path, age_s=1)
-    assert lock_holder(tmp_path) == 4242
+    assert RunLock(tmp_path).holder() == 4242
     _foreign_lock(tmp_path, age_s=10 * locks.STALE_AFTER_S)
-    assert lock_holder(tmp_path) is None
+    assert RunLock(tmp_path).holder() is None
 
 
 def test_a_dead_local_process_loses_its_lock_whatever_its_mtime(tmp_path, capsys):
@@ -68,7 +68,7 @@ def test_a_dead_local_process_loses_its_lock_whatever_its_mtime(tmp_path, capsys
     dead.wait()
     path = tmp_path / LOCK
     path.write_text(f"{dead.pid} {socket.gethostname()}\n")  # fresh mtime, but no such process
-    assert lock_holder(tmp_path) is None
+    assert RunLock(tmp_path).holder() is None
     with RunLock(tmp_path):
         assert f"left by process {dead.pid}, which no longer exists" in capsys.readouterr().err
 
@@ -85,7 +85,7 @@ def test_the_heartbeat_refreshes_the_mtime_and_ends_on_release(tmp_path, monkeyp
     while time.time() - lock.path.stat().st_mtime > 60 and time.monotonic() < deadline:
         time.sleep(0.02)
     assert time.time() - lock.path.stat().st_mtime < 60
-    assert lock_holder(tmp_path) == os.getpid()
+    assert RunLock(tmp_path).holder() == os.getpid()
     lock.path.unlink()  # a file gone under the heartbeat does not stop it with an error
     time.sleep(0.15)
     assert beat.is_alive()
@@ -113,12 +113,12 @@ def test_a_retry_waits_for_a_foreign_heartbeat_to_stop(tmp_path, monkeypatch):
     monkeypatch.setattr(locks, "HEARTBEAT_S", 0.2)
     _foreign_lock(tmp_path, age_s=0.3)
     start = time.monotonic()
-    assert locks.wait_for_foreign_lock(tmp_path, poll_s=0.05) is None  # stale by now
+    assert RunLock(tmp_path).wait_for_foreign(poll_s=0.05) is None  # stale by now
     assert 0.2 < time.monotonic() - start < 2.0
     with RunLock(tmp_path):  # and the retry takes it over
         pass
     # a live holder on this host is returned at once, without waiting
     with RunLock(tmp_path):
         start = time.monotonic()
-        assert locks.wait_for_foreign_lock(tmp_path) == (os.getpid(), socket.gethostname())
+        assert RunLock(tmp_path).wait_for_foreign() == (os.getpid(), socket.gethostname())
         assert time.monotonic() - start < 0.5

@@ -16,7 +16,7 @@ from test_zoo_envs import SPREAD
 from sb3_mqf.zoo.cli import main
 from sb3_mqf.zoo.random_policy import RANDOM_SCORES
 from sb3_mqf.zoo.report import render_report
-from sb3_mqf.zoo.run_folder import env_folder_name, write_config, write_evaluations, write_final_evaluation
+from sb3_mqf.zoo.run_folder import RunFolder, env_folder_name
 from sb3_mqf.zoo.stats import compare, iqm, mean_ci
 from sb3_mqf.zoo.sweep import _report
 
@@ -36,8 +36,7 @@ def _run(
     run = root / algo / f"{env_folder_name(env)}_{seed + 1}"
     run.mkdir(parents=True)
     env_kwargs = kwargs.get("env_kwargs")
-    write_config(
-        run,
+    RunFolder(run).write_config(
         {
             "algo": algo,
             "env": env,
@@ -52,12 +51,14 @@ def _run(
         {"length": np.full(2, 25.0), **{m: np.full(2, values[i]) for m, values in curve.items()}}
         for i in range(len(curve["reward"]))
     ]
-    write_evaluations(run, [100 * (i + 1) for i in range(len(evaluations))], evaluations, 1)
+    RunFolder(run).write_evaluations([100 * (i + 1) for i in range(len(evaluations))], evaluations, 1)
     if final is not None:
         metrics = {
             m: {"mean": v, "ci95": 0.0, "std": 0.0, "n": 10} for m, v in {**final, "length": 25.0}.items()
         }
-        write_final_evaluation(run, {"n_episodes": 10, "seed": 1000, "model": "x.zip", "metrics": metrics})
+        RunFolder(run).write_final_evaluation(
+            {"n_episodes": 10, "seed": 1000, "model": "x.zip", "metrics": metrics}
+        )
     return run
 
 

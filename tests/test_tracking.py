@@ -16,7 +16,7 @@ from sb3_mqf.zoo.build import prepare
 from sb3_mqf.zoo.callbacks import check_callback_trust, make_callbacks
 from sb3_mqf.zoo.cli import main
 from sb3_mqf.zoo.hyperparams import CONFIG_DIR
-from sb3_mqf.zoo.run_folder import load_config, read_evaluations
+from sb3_mqf.zoo.run_folder import RunFolder, load_config
 
 ENV = "LandmarkCapture-2A2L-v0"
 RUN = Path("logs/mqf") / f"{ENV}_1"
@@ -84,7 +84,7 @@ def _clean_env(monkeypatch, tmp_path):
 
 def _evaluations(run: Path) -> tuple[list[int], list[float]]:
     """The run's evaluations: env steps and mean team rewards, from ``evaluations.npz``."""
-    sb3_steps, evaluations = read_evaluations(run, up_to=10**12)
+    sb3_steps, evaluations = RunFolder(run).read_evaluations(up_to=10**12)
     per_copy = load_config(run)["indices_per_copy"]
     return [s // per_copy for s in sb3_steps], [float(np.mean(e["reward"])) for e in evaluations]
 

@@ -13,9 +13,10 @@ from test_faults import _fails
 from test_zoo import ENV, TINY, TRAIN, _InterruptAt
 
 from sb3_mqf.zoo.build import build_model, make_envs, prepare
-from sb3_mqf.zoo.checkpoints import checkpoint_steps, history, save_history
+from sb3_mqf.zoo.checkpoints import checkpoint_steps
 from sb3_mqf.zoo.cli import main
 from sb3_mqf.zoo.hyperparams import rebudget
+from sb3_mqf.zoo.run_folder import RunFolder
 
 SPREAD = "mpe2.simple_spread_v3:parallel_env"
 WALKER = "pettingzoo.sisl.multiwalker_v10:parallel_env"
@@ -103,7 +104,7 @@ def test_checkpoint_history_best_model_and_their_evaluations(tmp_path, monkeypat
     ]
     assert main([*argv, "--hyperparams", *TINY, "learning_rate:lin_1e-3"]) == 0
     run = Path("logs/mqf") / f"{ENV}_1"
-    assert [n for n, _ in history(run)] == [150, 200]  # environment steps; the last 2 kept
+    assert [n for n, _ in RunFolder(run).history()] == [150, 200]  # environment steps; the last 2 kept
     assert checkpoint_steps(run / "rl_model_150_steps.zip") == 300  # SB3 timesteps of 2 agents
     with np.load(run / "evaluations.npz") as data:
         best = int(data["sb3_timesteps"][np.argmax(data["results"].mean(axis=1))])
@@ -155,10 +156,10 @@ def test_bad_keep_checkpoints_is_one_line(extra, fragment, tmp_path, monkeypatch
 def test_history_keeps_the_last_k_or_all(tmp_path):
     (tmp_path / "checkpoint.zip").write_bytes(b"model")
     for steps in (10, 20, 30):
-        save_history(tmp_path, steps, keep=0)
-    assert [n for n, _ in history(tmp_path)] == [10, 20, 30]
-    save_history(tmp_path, 40, keep=2)
-    assert [n for n, _ in history(tmp_path)] == [30, 40]
+        RunFolder(tmp_path).save_history(steps, keep=0)
+    assert [n for n, _ in RunFolder(tmp_path).history()] == [10, 20, 30]
+    RunFolder(tmp_path).save_history(40, keep=2)
+    assert [n for n, _ in RunFolder(tmp_path).history()] == [30, 40]
     assert (tmp_path / "rl_model_40_steps.zip").read_bytes() == b"model"
 
 

@@ -5,9 +5,8 @@
 ``plot`` or ``report``; below them, :mod:`~sb3_mqf.zoo.build` turns a YAML
 entry (:mod:`~sb3_mqf.zoo.hyperparams`) into envs (:mod:`~sb3_mqf.zoo.env_ids`
 says which ids ``--env`` takes) and a model,
-:mod:`~sb3_mqf.zoo.run_folder` reads and writes a run folder's files,
-:mod:`~sb3_mqf.zoo.runs` finds runs and tells the finished ones,
-:mod:`~sb3_mqf.zoo.checkpoints` (with :mod:`~sb3_mqf.zoo.replay_buffer`) writes
-checkpoints and picks the one to resume from, and :mod:`~sb3_mqf.zoo.locks`
-keeps one process per run.
+:class:`~sb3_mqf.zoo.run_folder.RunFolder` owns a run folder's files and state
+(config, status, checkpoints and the one to resume from, the replay buffer file,
+the lock of :mod:`~sb3_mqf.zoo.locks`, evaluations), and
+:mod:`~sb3_mqf.zoo.runs` finds runs and tells the finished ones.
 """

@@ -167,7 +167,7 @@ def make_envs(algo: str, env_id: str, hyperparams: dict[str, Any], seed: int) ->
     one, seed + 10 000; ``eval_env_kwargs`` over ``env_kwargs``).
 
     Training episodes are written to the run folder by
-    :class:`~sb3_mqf.zoo.callbacks.MonitorCallback`, not by ``monitor_dir``,
+    :class:`~sb3_mqf.zoo.monitors.MonitorCallback`, not by ``monitor_dir``,
     so that every layout's monitor files have the scenario metrics as columns.
     """
     venv = make_env(algo, env_id, hyperparams, int(hyperparams.get("n_envs", 1)), seed)

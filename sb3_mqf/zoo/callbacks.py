@@ -1,4 +1,4 @@
-"""The training run's callbacks: greedy evaluation, atomic checkpoints, monitor files.
+"""The training run's callbacks: greedy evaluation, atomic checkpoints, env-step logging, the YAML's.
 
 :class:`GreedyEvalCallback` follows the paper's protocol: every ``eval_freq``
 environment steps the greedy policy (``deterministic=True``: no epsilon, no
@@ -7,10 +7,10 @@ layout, and the team reward plus the scenario's metrics (``success``,
 ``captures``, ``captures_3``, ``balanced``, ``fell``) go to
 ``evaluations.npz``, ``evaluations.csv`` and the SB3 logger (TensorBoard with
 ``-tb``) under ``eval/``. :class:`AtomicCheckpointCallback` saves with
-:func:`~sb3_mqf.zoo.run_folder.save_checkpoint`, so a run killed mid-write
-keeps its previous checkpoint intact. :class:`MonitorCallback` writes the
-training episodes, each with the step at which it ended, so that a resumed
-run can drop the rows logged after its checkpoint. :func:`make_callbacks` builds
+:meth:`~sb3_mqf.zoo.run_folder.RunFolder.save_checkpoint`, so a run killed mid-write
+keeps its previous checkpoint intact (the monitor files' callback is in
+:mod:`~sb3_mqf.zoo.monitors`; the evaluation episodes are played by
+:func:`~sb3_mqf.zoo.evaluations.collect_episodes`). :func:`make_callbacks` builds
 the user's callbacks of rl-zoo's ``callback`` YAML key, which a run trains with
 beside these.
 """
@@ -18,11 +18,9 @@ beside these.
 from __future__ import annotations
 
 from collections.abc import Callable
-from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
-from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import (
     CSVOutputFormat,
@@ -34,79 +32,19 @@ from stable_baselines3.common.logger import (
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_mqf.common.utils import indices_per_copy
-from sb3_mqf.zoo.checkpoints import checkpoint_steps, drop_history_after, save_checkpoint, save_history
+from sb3_mqf.zoo.checkpoints import checkpoint_steps
 from sb3_mqf.zoo.errors import DamagedFileError, ZooError, one_line
-from sb3_mqf.zoo.run_folder import (
-    BEST_MODEL,
-    MONITOR_STEPS,
-    atomic_write,
-    monitor_file,
-    read_evaluations,
-    write_evaluations,
-)
+from sb3_mqf.zoo.evaluations import collect_episodes
+from sb3_mqf.zoo.run_folder import RunFolder, atomic_write
 
 __all__ = [
     "TRUSTED_CALLBACK_PACKAGES",
     "AtomicCheckpointCallback",
     "GreedyEvalCallback",
-    "MonitorCallback",
     "callback_entries",
     "check_callback_trust",
-    "collect_episodes",
     "make_callbacks",
 ]
-
-#: Keys of SB3's ``info["episode"]`` that are not scenario metrics.
-_EPISODE_KEYS = ("r", "l", "t")
-
-
-def collect_episodes(
-    model: BaseAlgorithm,
-    env: VecEnv,
-    n_episodes: int,
-    deterministic: bool = True,
-    on_episode: Callable[[list[dict[str, Any]]], None] | None = None,
-) -> dict[str, np.ndarray]:
-    """Play ``n_episodes`` episodes and return each one's team return, length and metrics.
-
-    Works on every layout: an episode's record is ``info["episode"]`` of the
-    copy's first VecEnv index, as ``make_vec_env`` writes it. As SB3's
-    ``evaluate_policy`` does, copy ``c`` plays ``(n_episodes + c) // n_copies``
-    episodes, so fast-ending episodes are not over-represented.
-
-    :param model: the trained algorithm
-    :param env: a VecEnv of the layout the model was trained on
-    :param n_episodes: episodes to play
-    :param deterministic: greedy actions (the paper's test episodes)
-    :param on_episode: called with the copy's infos (one per VecEnv index, with
-        ``terminal_observation``) at the last step of each episode counted, to
-        look at how episodes end beyond their metrics
-    :return: ``{"reward": [n], "length": [n], <metric>: [n], ...}``
-    """
-    per_copy = indices_per_copy(env)
-    n_copies = env.num_envs // per_copy
-    targets = np.array([(n_episodes + c) // n_copies for c in range(n_copies)])
-    counts = np.zeros(n_copies, dtype=int)
-    records: list[dict[str, float]] = []
-    obs = env.reset()
-    while (counts < targets).any():
-        actions, _ = model.predict(obs, deterministic=deterministic)  # type: ignore[arg-type]
-        obs, _, _, infos = env.step(actions)
-        for copy in range(n_copies):
-            episode = infos[copy * per_copy].get("episode")
-            if episode is not None and counts[copy] < targets[copy]:
-                counts[copy] += 1
-                records.append({k: float(v) for k, v in episode.items() if k != "t"})
-                if on_episode is not None:
-                    on_episode(infos[copy * per_copy : (copy + 1) * per_copy])
-    metric_names = sorted({k for r in records for k in r} - set(_EPISODE_KEYS))
-    out = {
-        "reward": np.array([r["r"] for r in records]),
-        "length": np.array([r["l"] for r in records]),
-    }
-    for name in metric_names:
-        out[name] = np.array([r.get(name, np.nan) for r in records])
-    return out
 
 
 class GreedyEvalCallback(BaseCallback):
@@ -125,7 +63,7 @@ class GreedyEvalCallback(BaseCallback):
     is removed, and the next new best writes it again.
 
     :param eval_env: evaluation VecEnv of the training layout
-    :param run_dir: the run folder (``evaluations.npz`` / ``.csv``)
+    :param run: the run folder (``evaluations.npz`` / ``.csv``)
     :param eval_freq_sb3: evaluation period in SB3 timesteps (<= 0: only the final evaluation)
     :param eval_episodes: test episodes per evaluation
     :param final_eval: also evaluate when training ends (unless it just did)
@@ -137,7 +75,7 @@ class GreedyEvalCallback(BaseCallback):
     def __init__(
         self,
         eval_env: VecEnv,
-        run_dir: str | Path,
+        run: RunFolder,
         eval_freq_sb3: int,
         eval_episodes: int,
         final_eval: bool = True,
@@ -150,7 +88,7 @@ class GreedyEvalCallback(BaseCallback):
         self.save_best = save_best
         self.best_mean_reward = -np.inf
         self.eval_env = eval_env
-        self.run_dir = Path(run_dir)
+        self.run = run
         self.eval_freq_sb3 = int(eval_freq_sb3)
         self.eval_episodes = int(eval_episodes)
         self.indices_per_copy = indices_per_copy(eval_env)
@@ -160,10 +98,10 @@ class GreedyEvalCallback(BaseCallback):
         self._next_eval = self.eval_freq_sb3
 
     def _on_training_start(self) -> None:
-        self.sb3_timesteps, self.evaluations = read_evaluations(self.run_dir, up_to=self.num_timesteps)
+        self.sb3_timesteps, self.evaluations = self.run.read_evaluations(up_to=self.num_timesteps)
         means = [float(np.mean(e["reward"])) for e in self.evaluations]
         self.best_mean_reward = max(means, default=-np.inf)
-        best = self.run_dir / BEST_MODEL
+        best = self.run.best_model
         if self.save_best and best.is_file():
             try:
                 stale = checkpoint_steps(best) > self.num_timesteps
@@ -190,11 +128,11 @@ class GreedyEvalCallback(BaseCallback):
         episodes = collect_episodes(self.model, self.eval_env, self.eval_episodes, deterministic=True)
         self.sb3_timesteps.append(int(self.num_timesteps))
         self.evaluations.append(episodes)
-        write_evaluations(self.run_dir, self.sb3_timesteps, self.evaluations, self.indices_per_copy)
+        self.run.write_evaluations(self.sb3_timesteps, self.evaluations, self.indices_per_copy)
         mean_reward = float(np.mean(episodes["reward"]))
         if self.save_best and mean_reward > self.best_mean_reward:
             self.best_mean_reward = mean_reward
-            atomic_write(self.run_dir / BEST_MODEL, self.model.save)
+            atomic_write(self.run.best_model, self.model.save)
         env_steps = self.num_timesteps // self.indices_per_copy
         for name, values in episodes.items():
             key = "mean_reward" if name == "reward" else "mean_ep_length" if name == "length" else name
@@ -219,14 +157,14 @@ class AtomicCheckpointCallback(BaseCallback):
     ``rl_model_<env steps>_steps.zip`` (rl-zoo's history, named in environment
     steps), of which the last ``keep`` are kept (0: all).
 
-    :param run_dir: the run folder
+    :param run: the run folder
     :param save_freq_sb3: period in SB3 timesteps (from ``--save-freq`` in environment steps)
     :param keep: ``--keep-checkpoints`` (``None``: the rotating ``checkpoint.zip`` only)
     """
 
-    def __init__(self, run_dir: str | Path, save_freq_sb3: int, keep: int | None = None, verbose: int = 0):
+    def __init__(self, run: RunFolder, save_freq_sb3: int, keep: int | None = None, verbose: int = 0):
         super().__init__(verbose)
-        self.run_dir = Path(run_dir)
+        self.run = run
         self.save_freq_sb3 = int(save_freq_sb3)
         self.keep = keep
         self._next = self.save_freq_sb3
@@ -234,92 +172,17 @@ class AtomicCheckpointCallback(BaseCallback):
     def _on_training_start(self) -> None:
         self._next = (self.num_timesteps // self.save_freq_sb3 + 1) * self.save_freq_sb3
         if self.keep is not None:
-            drop_history_after(self.run_dir, self.num_timesteps // indices_per_copy(self.training_env))
+            self.run.drop_history_after(self.num_timesteps // indices_per_copy(self.training_env))
 
     def _on_step(self) -> bool:
         if self.num_timesteps >= self._next:
-            save_checkpoint(self.model, self.run_dir)
+            self.run.save_checkpoint(self.model)
             if self.keep is not None:
                 env_steps = self.num_timesteps // indices_per_copy(self.training_env)
-                save_history(self.run_dir, env_steps, self.keep)
+                self.run.save_history(env_steps, self.keep)
             while self._next <= self.num_timesteps:
                 self._next += self.save_freq_sb3
         return True
-
-
-class MonitorCallback(BaseCallback):
-    """SB3-format ``<copy>.monitor.csv`` of the training episodes, with the scenario metrics as columns.
-
-    The layouts put each copy's episode record (team return ``r``, length
-    ``l``, time ``t`` and the metrics) into ``info["episode"]`` of the copy's
-    first VecEnv index; this callback writes those records with SB3's
-    ``ResultsWriter``, so ``stable_baselines3.common.monitor.load_results``
-    reads the files. It serves every layout in one way, and adds the metric
-    columns that the layouts' own ``monitor_dir`` files do not have, and the
-    steps at the episode's end (``timesteps`` in environment steps,
-    ``sb3_timesteps``).
-
-    :param run_dir: the run folder
-    :param env_id: written in the files' headers
-    :param resumed: per env copy, the last time ``t`` and the columns of the file to append to
-        (:func:`~sb3_mqf.zoo.run_folder.trim_monitors`); ``None`` starts the files anew. Appended rows
-        continue the time column from that ``t``, so it does not jump back.
-    """
-
-    def __init__(
-        self,
-        run_dir: str | Path,
-        env_id: str,
-        resumed: dict[int, tuple[float, list[str]]] | None = None,
-        verbose: int = 0,
-    ):
-        super().__init__(verbose)
-        self.run_dir = Path(run_dir)
-        self.env_id = env_id
-        self.resumed = dict(resumed or {})
-        self._writers: dict[int, tuple[Any, tuple[str, ...], float]] = {}
-
-    def _writer(self, copy: int, keys: tuple[str, ...]) -> tuple[Any, tuple[str, ...], float]:
-        from stable_baselines3.common.monitor import ResultsWriter
-
-        if copy not in self._writers:
-            path = self.run_dir / monitor_file(copy)
-            t_offset, columns = self.resumed.get(copy, (0.0, None))
-            append = columns is not None and path.exists()
-            if append:
-                columns = cast(list[str], columns)  # not None, as append says
-                keys = tuple(c for c in columns if c not in _EPISODE_KEYS)  # the file's own columns
-            writer = ResultsWriter(
-                str(path), header={"env_id": self.env_id}, extra_keys=keys, override_existing=not append
-            )
-            self._writers[copy] = (writer, keys, t_offset if append else 0.0)
-        return self._writers[copy]
-
-    def _on_step(self) -> bool:
-        per_copy = indices_per_copy(self.training_env)
-        infos = self.locals.get("infos", [])
-        for copy in range(len(infos) // per_copy):
-            episode = infos[copy * per_copy].get("episode")
-            if episode is not None:
-                metrics = tuple(sorted(k for k in episode if k not in _EPISODE_KEYS))
-                writer, keys, t_offset = self._writer(copy, (*MONITOR_STEPS, *metrics))
-                row = {
-                    **episode,
-                    "t": round(float(episode["t"]) + t_offset, 6),
-                    "timesteps": self.num_timesteps // per_copy,
-                    "sb3_timesteps": self.num_timesteps,
-                }
-                writer.write_row({k: row.get(k, "") for k in (*_EPISODE_KEYS, *keys)})
-        return True
-
-    def _on_training_end(self) -> None:
-        self.close()
-
-    def close(self) -> None:
-        """Close the files (also after an interrupted ``learn``, which skips ``_on_training_end``)."""
-        for writer, _, _ in self._writers.values():
-            writer.close()
-        self._writers.clear()
 
 
 class _EnvStepWriter(KVWriter):

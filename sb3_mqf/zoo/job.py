@@ -1,12 +1,14 @@
 """One training job: a run folder trained to its budget, or continued from its checkpoint.
 
-:func:`run_job` holds the run's lock (:mod:`sb3_mqf.zoo.locks`) throughout.
+:func:`run_job` holds the run's lock (:meth:`~sb3_mqf.zoo.run_folder.RunFolder.lock`) throughout
+and reads top to bottom: build the model and its envs (or load the run's checkpoint), start the
+run's config (or bring the run's own up to this job), learn, finish.
 ``config.yml``'s ``status`` says ``running`` while the job trains,
 ``interrupted`` after Ctrl-C (which saves the model, a checkpoint and the
 replay buffer first) and ``complete`` once the run reached its budget,
 written after everything else (``stopped`` when a callback of the YAML's
 ``callback`` key ended training early, resumable). A resumed job starts from the latest good
-checkpoint (:mod:`sb3_mqf.zoo.checkpoints`) and drops the monitor rows and
+checkpoint (:meth:`~sb3_mqf.zoo.run_folder.RunFolder.load_for_resume`) and drops the monitor rows and
 evaluations logged after it. A new run that fails with a user error before
 its first checkpoint removes its folder.
 """
@@ -26,21 +28,9 @@ from typing import Any
 
 from sb3_mqf.zoo.algos import get_algo, method_label
 from sb3_mqf.zoo.build import apply_schedules, build_model, make_envs, memory_error
-from sb3_mqf.zoo.checkpoints import discard_replay_buffers, load_for_resume, save_checkpoint
 from sb3_mqf.zoo.errors import RunFailedError, ZooError, one_line
 from sb3_mqf.zoo.hyperparams import schedule_lengths, to_sb3_timesteps
-from sb3_mqf.zoo.locks import RunLock
-from sb3_mqf.zoo.run_folder import (
-    CHECKPOINT,
-    TRACEBACK,
-    check_resumable_files,
-    env_folder_name,
-    load_config,
-    model_file,
-    remove_temporaries,
-    trim_monitors,
-    write_config,
-)
+from sb3_mqf.zoo.run_folder import TRACEBACK, RunFolder, env_folder_name
 
 __all__ = ["INTERRUPTED", "TrainJob", "run_job", "tensorboard_folder"]
 
@@ -155,7 +145,79 @@ def _counts(job: TrainJob, indices_per_copy: int) -> dict[str, dict[str, int | N
     return {"env_steps": env_steps, "sb3_timesteps": to_sb3_timesteps(env_steps, indices_per_copy)}
 
 
-def _new_config(job: TrainJob, venv: Any, per_copy: int, counts: dict[str, Any]) -> dict[str, Any]:
+def run_job(job: TrainJob, resume: bool = False) -> int:
+    """Train one run to its ``n_timesteps`` (or continue it with ``resume``); 0, or 130 if interrupted.
+
+    Holds the run's lock throughout. Ctrl-C (``KeyboardInterrupt``) saves the
+    model, a checkpoint and the replay buffer before returning, so ``--resume``
+    can continue from there. A new run that fails with a :class:`ZooError`
+    before its first checkpoint removes its folder, except one whose loss turned
+    non-finite (:class:`RunFailedError`): that folder stays, marked ``status: failed``.
+
+    :raises ZooError: the run is locked by another process, a damaged checkpoint, out of memory, ...
+    """
+    import torch
+
+    from sb3_mqf.common.utils import indices_per_copy
+
+    run = RunFolder(job.run_dir)
+    try:
+        with run.lock():
+            if job.n_threads is not None:
+                torch.set_num_threads(job.n_threads)
+            model, venv, eval_env = _build(job, run, resume)
+            try:
+                per_copy = indices_per_copy(venv)
+                config = (
+                    _continued_config(job, run, model, per_copy)
+                    if resume
+                    else _new_config(job, venv, per_copy)
+                )
+                if config is None:  # a resumed run at its budget already
+                    return 0
+                # The update ratio in SB3's units (VecEnv steps), as updates_per_vec_step converted it.
+                config["sb3_updates"] = {
+                    "train_freq": [int(model.train_freq.frequency), model.train_freq.unit.value],
+                    "gradient_steps": int(model.gradient_steps),
+                    "n_copies": int(venv.num_envs) // per_copy,
+                }
+                return _learn(job, run, resume, model, eval_env, config, per_copy)
+            finally:
+                venv.close()
+                eval_env.close()
+    except ZooError as exc:
+        if not resume and not run.checkpoint.exists() and not isinstance(exc, RunFailedError):
+            shutil.rmtree(run.path, ignore_errors=True)
+        raise
+
+
+def _build(job: TrainJob, run: RunFolder, resume: bool) -> tuple[Any, Any, Any]:
+    """``(model, venv, eval_env)``: a new model on new envs, or the run's latest good checkpoint."""
+    cls = get_algo(job.algo).load_class()
+    if resume:
+        run.remove_temporaries()  # of a killed process: nobody else writes here while we hold the lock
+        # A resumed run reseeds its envs with seed + steps done, so it does not replay its first episodes.
+        model, venv, eval_env = run.load_for_resume(
+            cls,
+            lambda steps: make_envs(job.algo, job.env_id, job.hyperparams, job.seed + steps),
+            device=job.device,
+            tensorboard_log=job.tensorboard_log,
+        )
+        apply_schedules(model, job.hyperparams)  # their lengths in env steps, whatever the new budget
+        return model, venv, eval_env
+    venv, eval_env = make_envs(job.algo, job.env_id, job.hyperparams, job.seed)
+    try:
+        model = build_model(
+            job.algo, job.hyperparams, venv, job.seed, job.device, job.tensorboard_log, job.verbose
+        )
+    except BaseException:
+        venv.close()
+        eval_env.close()
+        raise
+    return model, venv, eval_env
+
+
+def _new_config(job: TrainJob, venv: Any, per_copy: int) -> dict[str, Any]:
     return {
         "algo": job.algo,
         "label": job.label or method_label(job.algo, job.hyperparams),
@@ -171,7 +233,7 @@ def _new_config(job: TrainJob, venv: Any, per_copy: int, counts: dict[str, Any])
         "conf_entry": job.conf_entry or job.env_id,
         "hyperparams": job.hyperparams,
         "schedules": schedule_lengths(job.hyperparams),
-        "timesteps": counts,
+        "timesteps": _counts(job, per_copy),
         "keep_checkpoints": job.keep_checkpoints,
         "eval_episodes": job.eval_episodes,
         "device": job.device,
@@ -181,103 +243,56 @@ def _new_config(job: TrainJob, venv: Any, per_copy: int, counts: dict[str, Any])
     }
 
 
-def run_job(job: TrainJob, resume: bool = False) -> int:
-    """Train one run to its ``n_timesteps`` (or continue it with ``resume``); 0, or 130 if interrupted.
-
-    Holds the run's lock throughout. Ctrl-C (``KeyboardInterrupt``) saves the
-    model, a checkpoint and the replay buffer before returning, so ``--resume``
-    can continue from there. A new run that fails with a :class:`ZooError`
-    before its first checkpoint removes its folder, except one whose loss turned
-    non-finite (:class:`RunFailedError`): that folder stays, marked ``status: failed``.
-
-    :raises ZooError: the run is locked by another process, a damaged checkpoint, out of memory, ...
-    """
-    run_dir = Path(job.run_dir)
-    try:
-        with RunLock(run_dir):
-            return _run_locked(job, resume)
-    except ZooError as exc:
-        if not resume and not (run_dir / CHECKPOINT).exists() and not isinstance(exc, RunFailedError):
-            shutil.rmtree(run_dir, ignore_errors=True)
-        raise
-
-
-def _run_locked(job: TrainJob, resume: bool) -> int:
-    import torch
-
-    if job.n_threads is not None:
-        torch.set_num_threads(job.n_threads)
-    run_dir = Path(job.run_dir)
-    cls = get_algo(job.algo).load_class()
-    if resume:
-        remove_temporaries(run_dir)  # of a killed process: nobody else writes here while we hold the lock
-        # A resumed run reseeds its envs with seed + steps done, so it does not replay its first episodes.
-        model, venv, eval_env = load_for_resume(
-            cls,
-            run_dir,
-            lambda steps: make_envs(job.algo, job.env_id, job.hyperparams, job.seed + steps),
-            device=job.device,
-            tensorboard_log=job.tensorboard_log,
+def _continued_config(job: TrainJob, run: RunFolder, model: Any, per_copy: int) -> dict[str, Any] | None:
+    """The run's own config brought up to this job (budget, hyperparameters, a ``resumed`` entry);
+    ``None`` when the run is at its budget already (finished here if it stopped before its end)."""
+    config = run.load_config()
+    counts = _counts(job, per_copy)
+    done = int(model.num_timesteps) // per_copy
+    budget = int(job.hyperparams["n_timesteps"])
+    if budget < done:
+        raise ZooError(
+            f"-n {budget} is below the {done} env steps {run} has trained; pass -n >= {done} (or leave -n out)"
         )
-        apply_schedules(model, job.hyperparams)  # their lengths in env steps, whatever the new budget
-    else:
-        venv, eval_env = make_envs(job.algo, job.env_id, job.hyperparams, job.seed)
-    try:
-        if not resume:
-            model = build_model(
-                job.algo, job.hyperparams, venv, job.seed, job.device, job.tensorboard_log, job.verbose
-            )
-        return _train(job, resume, model, venv, eval_env)
-    finally:
-        venv.close()
-        eval_env.close()
+    if int(counts["sb3_timesteps"]["n_timesteps"]) <= int(model.num_timesteps):  # type: ignore[arg-type]
+        if config.get("status") != "complete":  # stopped between its last checkpoint and the end
+            _finish(job, run, model, config)
+        print(f"{run}: already at {done} env steps, nothing to do")
+        return None
+    from sb3_mqf.zoo.monitors import read_monitors
+
+    # Everything a resume rewrites (monitors, evaluations) is read before anything is written.
+    read_monitors(run)
+    run.read_evaluations(up_to=0)
+    config["hyperparams"] = job.hyperparams
+    config["schedules"] = schedule_lengths(job.hyperparams)
+    config["timesteps"] = counts
+    config.setdefault("resumed", []).append({"from_env_steps": done, "command": job.command})
+    return config
 
 
-def _train(job: TrainJob, resume: bool, model: Any, venv: Any, eval_env: Any) -> int:
-    from sb3_mqf.common.utils import indices_per_copy
+def _learn(
+    job: TrainJob,
+    run: RunFolder,
+    resume: bool,
+    model: Any,
+    eval_env: Any,
+    config: dict[str, Any],
+    per_copy: int,
+) -> int:
+    """Train ``model`` to the budget with the run's callbacks, its tracker (``--track``) around them."""
     from sb3_mqf.zoo.callbacks import AtomicCheckpointCallback, GreedyEvalCallback, make_callbacks
     from sb3_mqf.zoo.tracking import open_tracking
 
-    run_dir = Path(job.run_dir)
-    per_copy = indices_per_copy(venv)
-    counts = _counts(job, per_copy)
-    sb3 = counts["sb3_timesteps"]
-    done = int(model.num_timesteps) // per_copy
-    model_path = run_dir / model_file(job.env_id)
-    if resume:
-        config = load_config(run_dir)
-        budget = int(job.hyperparams["n_timesteps"])
-        if budget < done:
-            raise ZooError(
-                f"-n {budget} is below the {done} env steps {run_dir} has trained; pass -n >= {done} "
-                "(or leave -n out)"
-            )
-        if int(sb3["n_timesteps"]) <= int(model.num_timesteps):  # type: ignore[arg-type]
-            if config.get("status") != "complete":  # stopped between its last checkpoint and the end
-                _finish(job, model, run_dir, model_path, config)
-            print(f"{run_dir}: already at {done} env steps, nothing to do")
-            return 0
-        check_resumable_files(run_dir)  # everything it rewrites is read before anything is written
-        config["hyperparams"] = job.hyperparams
-        config["schedules"] = schedule_lengths(job.hyperparams)
-        config["timesteps"] = counts
-        config.setdefault("resumed", []).append({"from_env_steps": done, "command": job.command})
-    else:
-        config = _new_config(job, venv, per_copy, counts)
-    # The update ratio in SB3's units (VecEnv steps), as updates_per_vec_step converted it.
-    config["sb3_updates"] = {
-        "train_freq": [int(model.train_freq.frequency), model.train_freq.unit.value],
-        "gradient_steps": int(model.gradient_steps),
-        "n_copies": int(venv.num_envs) // per_copy,
-    }
+    sb3 = config["timesteps"]["sb3_timesteps"]
     user_callbacks = make_callbacks(job.hyperparams.get("callback"))  # before anything is written
-    tracker = open_tracking(job.tracking, config, run_dir, per_copy, job.verbose) if job.tracking else None
+    tracker = open_tracking(job.tracking, config, run.path, per_copy, job.verbose) if job.tracking else None
     config["status"] = "running"
     try:
-        write_config(run_dir, config)
+        run.write_config(config)
         evaluation = GreedyEvalCallback(
             eval_env,
-            run_dir,
+            run,
             int(sb3["eval_freq"] or 0),
             job.eval_episodes,
             verbose=job.verbose,
@@ -287,8 +302,8 @@ def _train(job: TrainJob, resume: bool, model: Any, venv: Any, eval_env: Any) ->
         if tracker is not None:
             callbacks.insert(0, tracker.callback())  # first: the others log through the logger it extends
         if sb3["save_freq"]:
-            callbacks.append(AtomicCheckpointCallback(run_dir, int(sb3["save_freq"]), job.keep_checkpoints))
-        code = _learn(job, resume, model, config, callbacks, per_copy)
+            callbacks.append(AtomicCheckpointCallback(run, int(sb3["save_freq"]), job.keep_checkpoints))
+        code = _learn_to_the_end(job, run, resume, model, config, callbacks, per_copy)
         if tracker is not None and config["status"] == "complete" and evaluation.sb3_timesteps:
             tracker.log_final(evaluation.evaluations[-1], evaluation.sb3_timesteps[-1] // per_copy)
     except BaseException:
@@ -300,20 +315,26 @@ def _train(job: TrainJob, resume: bool, model: Any, venv: Any, eval_env: Any) ->
     return code
 
 
-def _learn(
-    job: TrainJob, resume: bool, model: Any, config: dict[str, Any], callbacks: list[Any], per_copy: int
+def _learn_to_the_end(
+    job: TrainJob,
+    run: RunFolder,
+    resume: bool,
+    model: Any,
+    config: dict[str, Any],
+    callbacks: list[Any],
+    per_copy: int,
 ) -> int:
     """Train ``model`` to the job's budget with ``callbacks`` (and the monitor files), and record how it ended
     in ``config.yml``'s ``status``."""
     from sb3_mqf.common.vec_env.parallel_env import NonFiniteEnvError
-    from sb3_mqf.zoo.callbacks import EnvStepLogging, EnvStepProgressBar, MonitorCallback
+    from sb3_mqf.zoo.callbacks import EnvStepLogging, EnvStepProgressBar
+    from sb3_mqf.zoo.monitors import MonitorCallback, trim_monitors
 
-    run_dir = Path(job.run_dir)
-    model_path = run_dir / model_file(job.env_id)
+    model_path = run.model(job.env_id)
     budget = int(config["timesteps"]["sb3_timesteps"]["n_timesteps"])
     remaining = budget - int(model.num_timesteps)
     # Episodes logged after the checkpoint (by a killed run) are played again: drop their rows.
-    monitor = MonitorCallback(run_dir, job.env_id, resumed=trim_monitors(run_dir, model.num_timesteps))
+    monitor = MonitorCallback(run, job.env_id, resumed=trim_monitors(run, model.num_timesteps))
     learn_kwargs: dict[str, Any] = {"tb_log_name": job.algo}
     bar = None
     if job.progress:
@@ -331,29 +352,29 @@ def _learn(
             **learn_kwargs,
         )
     except KeyboardInterrupt:
-        save_checkpoint(model, run_dir, model_path)
+        run.save_checkpoint(model, model_path)
         _add_training_time(config, started)
         config["status"] = "interrupted"
-        write_config(run_dir, config)
+        run.write_config(config)
         print(
             f"\ninterrupted at {model.num_timesteps // per_copy} env steps: model saved to {model_path}; "
-            f"continue with: sb3-mqf train --resume {run_dir}",
+            f"continue with: sb3-mqf train --resume {run}",
             file=sys.stderr,
         )
         return INTERRUPTED
     except (FloatingPointError, NonFiniteEnvError) as exc:  # NaN in the loss or the env: say so and stop
         _add_training_time(config, started)
         config["status"] = "failed"
-        write_config(run_dir, config)
+        run.write_config(config)
         raise RunFailedError(
-            f"{run_dir}: {exc}; the run is marked failed (lower learning_rate or check the env)"
+            f"{run}: {exc}; the run is marked failed (lower learning_rate or check the env)"
         ) from None
     except OSError as exc:  # a full disk, a folder made read-only: resumable from the last checkpoint
         config["status"] = "stopped"
         config["stopped_by"] = " ".join(str(exc).split())
         # The disk may still be full; then a lock-less `running` reads as stopped.
         with contextlib.suppress(OSError):
-            write_config(run_dir, config)
+            run.write_config(config)
         raise
     except Exception as exc:  # the env, a callback or the algorithm raised: keep why, and where
         error = (
@@ -366,10 +387,10 @@ def _learn(
         _add_training_time(config, started)
         config["status"] = "failed"
         config["failed_by"] = one_line(exc)
-        (run_dir / TRACEBACK).write_text(traceback.format_exc())
-        write_config(run_dir, config)
+        run.traceback.write_text(traceback.format_exc())
+        run.write_config(config)
         raise RunFailedError(
-            f"{run_dir}: training raised {config['failed_by']}; the run is marked failed, its traceback "
+            f"{run}: training raised {config['failed_by']}; the run is marked failed, its traceback "
             f"in {TRACEBACK} there"
         ) from None
     finally:
@@ -379,17 +400,17 @@ def _learn(
     _add_training_time(config, started)
     if int(model.num_timesteps) < budget:  # a callback returned False
         done = model.num_timesteps // per_copy
-        save_checkpoint(model, run_dir, model_path)
+        run.save_checkpoint(model, model_path)
         config["status"] = "stopped"
         config["stopped_by"] = f"a callback ended training at {done} env steps"
-        write_config(run_dir, config)
+        run.write_config(config)
         print(
-            f"{run_dir}: a callback ended training at {done} env steps; model saved to {model_path}; "
-            f"continue with: sb3-mqf train --resume {run_dir}"
+            f"{run}: a callback ended training at {done} env steps; model saved to {model_path}; "
+            f"continue with: sb3-mqf train --resume {run}"
         )
         return 0
-    _finish(job, model, run_dir, model_path, config)
-    print(f"{run_dir}: trained {model.num_timesteps // per_copy} env steps; model saved to {model_path}")
+    _finish(job, run, model, config)
+    print(f"{run}: trained {model.num_timesteps // per_copy} env steps; model saved to {model_path}")
     return 0
 
 
@@ -408,10 +429,10 @@ def _add_training_time(config: dict[str, Any], started: float) -> None:
     }
 
 
-def _finish(job: TrainJob, model: Any, run_dir: Path, model_path: Path, config: dict[str, Any]) -> None:
+def _finish(job: TrainJob, run: RunFolder, model: Any, config: dict[str, Any]) -> None:
     """Save the final model and checkpoint, drop the replay buffers, and mark the run complete (last)."""
-    save_checkpoint(model, run_dir, model_path, replay_buffer=job.save_replay_buffer)
+    run.save_checkpoint(model, run.model(job.env_id), replay_buffer=job.save_replay_buffer)
     if not job.save_replay_buffer:
-        discard_replay_buffers(run_dir)
+        run.discard_replay_buffers()
     config["status"] = "complete"
-    write_config(run_dir, config)
+    run.write_config(config)

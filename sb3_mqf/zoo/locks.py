@@ -27,15 +27,7 @@ from types import TracebackType
 
 from sb3_mqf.zoo.errors import ZooError
 
-__all__ = [
-    "HEARTBEAT_S",
-    "LOCK",
-    "STALE_AFTER_S",
-    "RunLock",
-    "lock_holder",
-    "lock_owner",
-    "wait_for_foreign_lock",
-]
+__all__ = ["HEARTBEAT_S", "LOCK", "STALE_AFTER_S", "RunLock"]
 
 #: The lock file of a run folder.
 LOCK = "train.lock"
@@ -89,47 +81,11 @@ def _foreign(host: str | None) -> bool:
     return host not in (None, socket.gethostname())
 
 
-def lock_owner(run_dir: str | Path) -> tuple[int, str | None] | None:
-    """``(pid, host)`` of the holder of the run's lock, else ``None``.
-
-    A holder is a live process of this host, or one of another host whose
-    heartbeat is fresh (its pid cannot be checked from here).
-    """
-    path = Path(run_dir) / LOCK
-    pid, host = _read(path)
-    if pid is None:
-        return None
-    if _foreign(host):
-        age = _age(path)
-        return (pid, host) if age is not None and age <= STALE_AFTER_S else None
-    return (pid, host) if _pid_alive(pid) else None
-
-
-def lock_holder(run_dir: str | Path) -> int | None:
-    """The pid of the holder of the run's lock (see :func:`lock_owner`), else ``None``."""
-    owner = lock_owner(run_dir)
-    return None if owner is None else owner[0]
-
-
-def wait_for_foreign_lock(run_dir: str | Path, poll_s: float = 5.0) -> tuple[int, str | None] | None:
-    """Wait while another host's lock on the run still has a fresh heartbeat, at most until it
-    would be stale; return the holder then (``None``: free, or stale and ready to be taken over).
-
-    A Ray task retried on another node comes within seconds of its node's death, before the dead
-    owner's lock goes stale; waiting here turns that retry into a take-over instead of a refusal.
-    """
-    deadline = time.monotonic() + STALE_AFTER_S + HEARTBEAT_S
-    owner = lock_owner(run_dir)
-    while owner is not None and _foreign(owner[1]) and time.monotonic() < deadline:
-        time.sleep(poll_s)
-        owner = lock_owner(run_dir)
-    return owner
-
-
 class RunLock:
-    """Exclusive lock of a run folder, as a context manager (or :meth:`acquire` / :meth:`release`).
+    """Exclusive lock of a run folder, as a context manager (or :meth:`acquire` / :meth:`release`),
+    and who holds it (:meth:`owner`).
 
-    :param run_dir: the run folder
+    :param run_dir: the run folder (:meth:`RunFolder.lock <sb3_mqf.zoo.run_folder.RunFolder.lock>`)
     :raises ZooError: from :meth:`acquire` when another live process holds the lock
     """
 
@@ -138,6 +94,39 @@ class RunLock:
         self.held = False
         self._stop = threading.Event()
         self._heartbeat: threading.Thread | None = None
+
+    def owner(self) -> tuple[int, str | None] | None:
+        """``(pid, host)`` of the holder of the lock, else ``None``.
+
+        A holder is a live process of this host, or one of another host whose
+        heartbeat is fresh (its pid cannot be checked from here).
+        """
+        pid, host = _read(self.path)
+        if pid is None:
+            return None
+        if _foreign(host):
+            age = _age(self.path)
+            return (pid, host) if age is not None and age <= STALE_AFTER_S else None
+        return (pid, host) if _pid_alive(pid) else None
+
+    def holder(self) -> int | None:
+        """The pid of the holder of the lock (see :meth:`owner`), else ``None``."""
+        owner = self.owner()
+        return None if owner is None else owner[0]
+
+    def wait_for_foreign(self, poll_s: float = 5.0) -> tuple[int, str | None] | None:
+        """Wait while another host's lock on the run still has a fresh heartbeat, at most until it
+        would be stale; return the holder then (``None``: free, or stale and ready to be taken over).
+
+        A Ray task retried on another node comes within seconds of its node's death, before the dead
+        owner's lock goes stale; waiting here turns that retry into a take-over instead of a refusal.
+        """
+        deadline = time.monotonic() + STALE_AFTER_S + HEARTBEAT_S
+        owner = self.owner()
+        while owner is not None and _foreign(owner[1]) and time.monotonic() < deadline:
+            time.sleep(poll_s)
+            owner = self.owner()
+        return owner
 
     def acquire(self) -> None:
         """Create the lock file, taking over a stale one; refuse a live one."""

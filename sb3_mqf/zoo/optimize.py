@@ -47,11 +47,12 @@ import numpy as np
 
 from sb3_mqf.zoo.algos import get_algo
 from sb3_mqf.zoo.build import EVAL_SEED_OFFSET, build_model, make_envs, memory_error, prepare
-from sb3_mqf.zoo.callbacks import collect_episodes
 from sb3_mqf.zoo.errors import ZooError, one_line
+from sb3_mqf.zoo.evaluations import collect_episodes
 from sb3_mqf.zoo.hyperparams import parse_overrides, validate_keys
 from sb3_mqf.zoo.job import INTERRUPTED
 from sb3_mqf.zoo.random_policy import UniformRandomPolicy
+from sb3_mqf.zoo.run_folder import RunFolder
 from sb3_mqf.zoo.search_files import (
     BEST_FILE,
     TRIALS_FILE,
@@ -168,7 +169,12 @@ class Search:
             model = build_model(self.algo, hyperparams, venv, self.seed, self.device)
             per_copy = indices_per_copy(venv)
             callback = TrialEvalCallback(
-                trial, self.metric, eval_env, run_dir, self.eval_freq * per_copy, self.eval_episodes
+                trial,
+                self.metric,
+                eval_env,
+                RunFolder(run_dir),
+                self.eval_freq * per_copy,
+                self.eval_episodes,
             )
             try:
                 model.learn(int(hyperparams["n_timesteps"]) * per_copy, callback=callback)

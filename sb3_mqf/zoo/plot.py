@@ -23,7 +23,7 @@ import numpy as np
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.formats import BOUNDED
 from sb3_mqf.zoo.paper import METRIC_NAMES, PAPER, method_order
-from sb3_mqf.zoo.run_folder import EVALUATIONS_NPZ, env_folder_name
+from sb3_mqf.zoo.run_folder import env_folder_name
 from sb3_mqf.zoo.runs import Run, check_comparable, check_folders_apart, find_runs, split_unfinished
 from sb3_mqf.zoo.stats import mean_band
 
@@ -111,7 +111,7 @@ def plot_command(args: Any) -> int:
     runs = find_runs(folders, args.env)
     if args.algos:
         runs = [r for r in runs if r.config["algo"] in args.algos]
-    runs = [r for r in runs if (r.path / EVALUATIONS_NPZ).is_file()]
+    runs = [r for r in runs if r.folder.evaluations_npz.is_file()]
     runs = split_unfinished(runs, args.include_unfinished, "plot")
     if not runs:
         which = args.env or "any env"

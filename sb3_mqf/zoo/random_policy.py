@@ -46,7 +46,7 @@ def random_policy_scores(
 ) -> dict[str, float]:
     """Mean team reward and metrics of the random policy over ``n_episodes`` episodes."""
     from sb3_mqf.zoo.build import make_env
-    from sb3_mqf.zoo.callbacks import collect_episodes
+    from sb3_mqf.zoo.evaluations import collect_episodes
 
     env = make_env("iqf", env_id, {"env_kwargs": env_kwargs}, 10, seed)
     try:

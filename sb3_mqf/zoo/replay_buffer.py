@@ -20,9 +20,15 @@ from typing import Any
 
 import numpy as np
 
-from sb3_mqf.zoo.errors import DamagedFileError, ZooError
+from sb3_mqf.zoo.errors import DamagedFileError, ZooError, one_line
 
-__all__ = ["buffer_steps", "load_replay_buffer", "save_replay_buffer", "storage_arrays"]
+__all__ = [
+    "buffer_steps",
+    "load_replay_buffer",
+    "restore_replay_buffer",
+    "save_replay_buffer",
+    "storage_arrays",
+]
 
 FORMAT = "sb3_mqf.replay_buffer.v1"
 _HEADER = "__header__"
@@ -130,3 +136,20 @@ def load_replay_buffer(buffer: Any, path: str | Path) -> int:
         raise DamagedFileError(path, f"{type(exc).__name__}: {exc}") from None
     buffer.pos, buffer.full = int(header["pos"]), bool(header["full"])
     return int(header["num_timesteps"])
+
+
+def restore_replay_buffer(model: Any, path: Path) -> None:
+    """Fill ``model``'s replay buffer from ``path``: a ``replay_buffer.npz``, or SB3's pickle of the
+    whole buffer (``replay_buffer.pkl``, as runs wrote it before this format).
+
+    :raises DamagedFileError: when the file cannot be read
+    """
+    if path.suffix == ".npz":
+        load_replay_buffer(model.replay_buffer, path)
+        return
+    try:
+        model.load_replay_buffer(path)
+    except (KeyboardInterrupt, MemoryError):
+        raise
+    except Exception as exc:
+        raise DamagedFileError(path, one_line(exc)) from None

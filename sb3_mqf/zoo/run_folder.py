@@ -1,4 +1,4 @@
-"""Run folders: their file names, and every read and write of them.
+"""Run folders: their layout, and :class:`RunFolder`, the owner of one run's files and state.
 
 ``train`` lays a run out as rl-baselines3-zoo does,
 ``<log_folder>/<algo>/<env_id>_<n>/``, with ``<n>`` one more than the
@@ -23,44 +23,46 @@ largest existing (``<env_id>`` as :func:`env_folder_name` writes it: ``:`` of a
                            ``report --protocol authors`` reads the first)
     tb/                    TensorBoard events (with bare -tb)
 
-Files that a kill could leave half-written go through :func:`atomic_write`;
-checkpoints are written by :mod:`~sb3_mqf.zoo.checkpoints`. ``plot`` and
-``report`` read runs at any depth under a folder (:func:`find_runs`), grouped
-by the method that ran, whatever folder they sit in, and count only complete
-runs (:attr:`Run.status`) unless asked otherwise.
+Every read and write of these goes through :class:`RunFolder` (files a kill could leave
+half-written through :func:`atomic_write`). A checkpoint is a model file and a replay buffer
+(:mod:`~sb3_mqf.zoo.replay_buffer`) of the same step counter; writing one first makes the current
+pair the previous one, and ``--resume`` falls back on it when the latest is damaged, saying why.
 """
 
 from __future__ import annotations
 
-import csv
-import json
 import os
 import re
+import shutil
+import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 import yaml
 
-from sb3_mqf.zoo.errors import DamagedFileError, ZooError, one_line
+from sb3_mqf.zoo import evaluations as _evaluations
+from sb3_mqf.zoo.checkpoints import checkpoint_steps, load_algorithm
+from sb3_mqf.zoo.errors import DamagedFileError, ZooError
+from sb3_mqf.zoo.locks import RunLock
+from sb3_mqf.zoo.replay_buffer import buffer_steps, restore_replay_buffer, save_replay_buffer
 
 __all__ = [
     "BEST_MODEL",
     "CHECKPOINT",
     "CHECKPOINT_PREV",
-    "TRACEBACK",
     "CONFIG",
     "EVALUATIONS_CSV",
     "EVALUATIONS_NPZ",
     "FINAL_EVALUATION",
     "LEGACY_REPLAY_BUFFER",
-    "MONITOR_STEPS",
     "REPLAY_BUFFER",
     "REPLAY_BUFFER_PREV",
     "STATUS",
+    "TRACEBACK",
+    "RunFolder",
     "atomic_write",
-    "check_resumable_files",
     "damaged_name",
     "env_folder_name",
     "evaluation_file",
@@ -68,14 +70,7 @@ __all__ = [
     "load_config",
     "model_file",
     "monitor_file",
-    "read_curve",
-    "read_evaluations",
-    "read_final_evaluation",
-    "remove_temporaries",
     "temporary_path",
-    "trim_monitors",
-    "write_config",
-    "write_evaluations",
     "write_final_evaluation",
 ]
 
@@ -97,9 +92,7 @@ BEST_MODEL = "best_model.zip"
 #: ``complete`` (written last) once the run reached its budget and saved its final model.
 STATUS = ("running", "interrupted", "complete")
 
-#: ``evaluations.npz`` keeps SB3's names for the two per-episode arrays; other arrays are metrics.
-_NPZ_NAMES = {"reward": "results", "length": "ep_lengths"}
-_NPZ_STEPS = ("timesteps", "sb3_timesteps")
+_HISTORY_RE = re.compile(r"^rl_model_(\d+)_steps\.zip$")
 
 
 def env_folder_name(env_id: str) -> str:
@@ -119,6 +112,11 @@ def model_file(env_id: str) -> str:
 def history_file(env_steps: int) -> str:
     """A checkpoint of the history (``--keep-checkpoints``): ``rl_model_<env_steps>_steps.zip``."""
     return f"rl_model_{int(env_steps)}_steps.zip"
+
+
+def monitor_file(copy: int) -> str:
+    """The monitor file of env copy ``copy``, ``<copy>.monitor.csv``."""
+    return f"{copy}.monitor.csv"
 
 
 def evaluation_file(model: str, env_id: str, protocol: str = "starts") -> str:
@@ -143,9 +141,6 @@ def damaged_name(name: str) -> str:
     return f"{stem}.damaged{dot}{suffix}"
 
 
-# -- writing -----------------------------------------------------------------------
-
-
 def atomic_write(path: str | Path, write: Callable[[Path], Any]) -> None:
     """Call ``write(tmp_path)`` and move the result onto ``path`` atomically.
 
@@ -168,280 +163,333 @@ def temporary_path(path: Path) -> Path:
     return path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
 
 
-def remove_temporaries(run_dir: str | Path) -> list[Path]:
-    """Delete temporary files a killed process left in a run folder (call it holding the run's lock)."""
-    leftovers = [p for p in Path(run_dir).glob(".*.tmp*") if p.is_file()]
-    for path in leftovers:
-        path.unlink(missing_ok=True)
-    return leftovers
-
-
-def write_config(run_dir: str | Path, config: dict[str, Any]) -> None:
-    """Write ``config.yml`` (atomically: it is rewritten on resume)."""
-    atomic_write(Path(run_dir) / CONFIG, lambda tmp: tmp.write_text(yaml.safe_dump(config, sort_keys=False)))
+def load_config(run_dir: str | Path) -> dict[str, Any]:
+    """The ``config.yml`` of a run folder (:meth:`RunFolder.load_config`)."""
+    return RunFolder(run_dir).load_config()
 
 
 def write_final_evaluation(run_dir: str | Path, result: dict[str, Any], name: str = FINAL_EVALUATION) -> None:
-    """Write ``final_evaluation.json`` (or ``name``, see :func:`evaluation_file`); ``report`` prefers the
-    former over the training-time evaluations."""
-    text = _NUMBER_LIST.sub(_one_line, json.dumps(result, indent=2, allow_nan=True))
-    atomic_write(Path(run_dir) / name, lambda tmp: tmp.write_text(text))
+    """Write a run's ``final_evaluation.json`` or its file ``name`` (:meth:`RunFolder.write_final_evaluation`)."""
+    RunFolder(run_dir).write_final_evaluation(result, name)
 
 
-#: A JSON list of numbers as ``indent`` spreads it, one number a line (10 000 episode returns).
-_NUMBER = r"(?:-?(?:\d+(?:\.\d*)?(?:[eE][-+]?\d+)?|Infinity)|NaN)"
-_NUMBER_LIST = re.compile(rf"\[\s*({_NUMBER}(?:,\s*{_NUMBER})*)\s*\]")
+class RunFolder:
+    """One run folder: where its files lie, and every read and write of them (see the module's layout).
 
-
-def _one_line(match: re.Match[str]) -> str:
-    return "[" + ", ".join(x.strip() for x in match.group(1).split(",")) + "]"
-
-
-def _stack(evaluations: Sequence[dict[str, np.ndarray]], name: str) -> np.ndarray:
-    """``[n_evals, n_episodes]`` (NaN where an evaluation lacks the metric)."""
-    width = max(len(e["reward"]) for e in evaluations)
-    out = np.full((len(evaluations), width), np.nan)
-    for i, e in enumerate(evaluations):
-        if name in e:
-            out[i, : len(e[name])] = e[name]
-    return out
-
-
-def write_evaluations(
-    run_dir: str | Path,
-    sb3_timesteps: Sequence[int],
-    evaluations: Sequence[dict[str, np.ndarray]],
-    indices_per_copy: int,
-) -> None:
-    """Write all evaluations of a run so far to ``evaluations.npz`` and ``evaluations.csv``.
-
-    The npz has SB3's ``EvalCallback`` arrays (``timesteps`` here in environment
-    steps, ``results``, ``ep_lengths``) plus ``sb3_timesteps`` and one
-    ``[n_evaluations, n_episodes]`` array per scenario metric; the csv one row
-    of means per evaluation.
-
-    :param sb3_timesteps: SB3's step counter at each evaluation
-    :param evaluations: per evaluation, ``{"reward": [n], "length": [n], <metric>: [n], ...}``
-    :param indices_per_copy: VecEnv indices per env copy (SB3 timesteps per environment step)
+    :param path: the folder, ``<log_folder>/<algo>/<env_id>_<n>``
     """
-    steps = np.array(sb3_timesteps, dtype=np.int64)
-    metrics: list[str] = []
-    for e in evaluations:
-        metrics += [k for k in e if k not in metrics and k not in _NPZ_NAMES]
-    # Any: numpy's stub checks every ** value against savez's allow_pickle: bool too
-    arrays: dict[str, Any] = {"timesteps": steps // indices_per_copy, "sb3_timesteps": steps}
-    arrays.update({key: _stack(evaluations, name) for name, key in _NPZ_NAMES.items()})
-    arrays.update({name: _stack(evaluations, name) for name in metrics})
 
-    def write_npz(tmp: Path) -> None:
-        with open(tmp, "wb") as f:
-            np.savez(f, **arrays)
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.config_file = self.path / CONFIG
+        self.checkpoint = self.path / CHECKPOINT
+        self.checkpoint_prev = self.path / CHECKPOINT_PREV
+        self.replay_buffer = self.path / REPLAY_BUFFER
+        self.replay_buffer_prev = self.path / REPLAY_BUFFER_PREV
+        self.legacy_replay_buffer = self.path / LEGACY_REPLAY_BUFFER
+        self.evaluations_npz = self.path / EVALUATIONS_NPZ
+        self.evaluations_csv = self.path / EVALUATIONS_CSV
+        self.best_model = self.path / BEST_MODEL
+        self.traceback = self.path / TRACEBACK
 
-    def write_csv(tmp: Path) -> None:
-        with open(tmp, "w", newline="") as f:
-            writer = csv.writer(f)
-            writer.writerow(
-                [*_NPZ_STEPS, "reward_mean", "reward_std", "length_mean", *(f"{n}_mean" for n in metrics)]
+    def __str__(self) -> str:
+        return str(self.path)
+
+    def model(self, env_id: str) -> Path:
+        """The final model, ``<env_id>.zip``."""
+        return self.path / model_file(env_id)
+
+    def monitor(self, copy: int) -> Path:
+        """The monitor file of env copy ``copy`` (:mod:`~sb3_mqf.zoo.monitors` writes and trims them)."""
+        return self.path / monitor_file(copy)
+
+    def lock(self) -> RunLock:
+        """The run's lock (:class:`~sb3_mqf.zoo.locks.RunLock`): hold it while training the run."""
+        return RunLock(self.path)
+
+    # -- config and status ----------------------------------------------------------
+
+    def is_run(self) -> bool:
+        """Whether the folder has a ``config.yml``."""
+        return self.config_file.is_file()
+
+    def load_config(self) -> dict[str, Any]:
+        """The run's ``config.yml``.
+
+        Older configs call ``indices_per_copy`` ``timestep_factor``; it is returned under its new name.
+
+        :raises ZooError: when the folder is not a run folder
+        """
+        path = self.config_file
+        if not path.is_file():
+            raise ZooError(
+                f"{self} is not a run folder (no {CONFIG}); expected <log_folder>/<algo>/<env_id>_<n>/"
             )
-            for i in range(len(steps)):
-                rewards = arrays["results"][i]
-                row = [int(arrays["timesteps"][i]), int(steps[i]), np.mean(rewards), np.std(rewards)]
-                row += [np.mean(arrays["ep_lengths"][i]), *(np.nanmean(arrays[n][i]) for n in metrics)]
-                writer.writerow(row[:2] + [f"{v:.6g}" for v in row[2:]])
-
-    atomic_write(Path(run_dir) / EVALUATIONS_NPZ, write_npz)
-    atomic_write(Path(run_dir) / EVALUATIONS_CSV, write_csv)
-
-
-# -- reading -----------------------------------------------------------------------
-
-
-def read_evaluations(run_dir: str | Path, up_to: int) -> tuple[list[int], list[dict[str, np.ndarray]]]:
-    """The evaluations of ``evaluations.npz`` at SB3 timesteps ``<= up_to`` (none if there is no file).
-
-    :return: ``(sb3_timesteps, evaluations)`` as :func:`write_evaluations` takes them
-    """
-    path = Path(run_dir) / EVALUATIONS_NPZ
-    if not path.exists():
-        return [], []
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            metrics = _metric_names(data.files)
-            keep = np.flatnonzero(data["sb3_timesteps"] <= up_to)
-            steps = [int(data["sb3_timesteps"][i]) for i in keep]
-            evaluations = [
-                {**{n: data[key][i] for n, key in _NPZ_NAMES.items()}, **{m: data[m][i] for m in metrics}}
-                for i in keep
-            ]
-    except (KeyboardInterrupt, MemoryError):
-        raise
-    except Exception as exc:
-        raise DamagedFileError(path, one_line(exc), "delete it to redo the evaluations") from None
-    return steps, evaluations
-
-
-def read_curve(run_dir: str | Path, metric: str) -> tuple[np.ndarray, np.ndarray]:
-    """Environment steps and the mean of ``metric`` over each evaluation's episodes.
-
-    :raises ZooError: no evaluations, a damaged file, or no such metric in it
-    """
-    path = Path(run_dir) / EVALUATIONS_NPZ
-    if not path.is_file():
-        raise ZooError(f"{run_dir} has no {EVALUATIONS_NPZ} yet")
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            key = _NPZ_NAMES.get(metric, metric)
-            if key not in data.files:
-                known = [*_NPZ_NAMES, *_metric_names(data.files)]
-                raise ZooError(
-                    f"{run_dir}: no metric {metric!r} in {EVALUATIONS_NPZ}; metrics: {', '.join(known)}"
-                )
-            return data["timesteps"].astype(np.int64), np.nanmean(data[key], axis=1)
-    except (KeyboardInterrupt, MemoryError, ZooError):
-        raise
-    except Exception as exc:
-        raise DamagedFileError(path, one_line(exc), "move the run out of the log folder") from None
-
-
-def read_final_evaluation(run_dir: str | Path, name: str = FINAL_EVALUATION) -> dict[str, Any] | None:
-    """``final_evaluation.json`` of a run, or its file ``name`` (:func:`evaluation_file`); ``None`` when
-    there is none.
-
-    Files written before ``evaluate`` recorded them lack ``protocol`` (they are ``starts``), ``n_envs``,
-    ``candidate_set`` and ``episode_returns``.
-
-    :raises DamagedFileError: when it is not readable JSON
-    """
-    path = Path(run_dir) / name
-    if not path.is_file():
-        return None
-    try:
-        result = json.loads(path.read_text())
-        if not isinstance(result, dict):
-            raise ValueError("not a JSON object")
-        metrics = result.get("metrics", {})
-        if not isinstance(metrics, dict) or not all(isinstance(m, dict) for m in metrics.values()):
-            raise ValueError("'metrics' is not a mapping of metric names to {mean, ci95, std, n}")
-        return result
-    except (ValueError, UnicodeDecodeError) as exc:
-        raise DamagedFileError(path, one_line(exc), "run sb3-mqf evaluate on the run again") from None
-
-
-def _metric_names(files: Sequence[str]) -> list[str]:
-    return [k for k in files if k not in _NPZ_STEPS and k not in _NPZ_NAMES.values()]
-
-
-def load_config(run_dir: str | Path) -> dict[str, Any]:
-    """The ``config.yml`` of a run folder.
-
-    Older configs call ``indices_per_copy`` ``timestep_factor``; it is returned under its new name.
-
-    :raises ZooError: when ``run_dir`` is not a run folder
-    """
-    path = Path(run_dir) / CONFIG
-    if not path.is_file():
-        raise ZooError(
-            f"{run_dir} is not a run folder (no {CONFIG}); expected <log_folder>/<algo>/<env_id>_<n>/"
-        )
-    try:
-        config = yaml.safe_load(path.read_text())
-    except (yaml.YAMLError, UnicodeDecodeError):
-        config = None
-    if not isinstance(config, dict) or not {"algo", "env", "hyperparams", "seed"} <= set(config):
-        raise ZooError(f"{path} is not a sb3-mqf run config (needs algo, env, hyperparams and seed)")
-    if not isinstance(config["hyperparams"], dict) or not isinstance(config["seed"], int):
-        raise ZooError(
-            f"{path}: hyperparams must be a mapping and seed an integer; restore them from the run's command"
-        )
-    if "timestep_factor" in config:
-        config.setdefault("indices_per_copy", config.pop("timestep_factor"))
-    return config
-
-
-# -- monitor files -----------------------------------------------------------------
-
-#: Columns a monitor row has after SB3's ``r``, ``l``, ``t``: the step counters when the episode ended.
-MONITOR_STEPS = ("timesteps", "sb3_timesteps")
-
-_MONITOR_RE = re.compile(r"^(\d+)\.monitor\.csv$")
-
-
-def monitor_file(copy: int) -> str:
-    """The monitor file of env copy ``copy``, ``<copy>.monitor.csv``."""
-    return f"{copy}.monitor.csv"
-
-
-def _monitor_lines(run_dir: str | Path) -> list[tuple[Path, list[str]]]:
-    """Each monitor file of a run with its lines.
-
-    :raises DamagedFileError: a monitor file that is not text, or lacks the ``#`` header line and the
-        column line of SB3's format: nothing may rewrite it (a new file would wipe its history)
-    """
-    out = []
-    for path in sorted(Path(run_dir).iterdir()):
-        if _MONITOR_RE.match(path.name) is None or not path.is_file():
-            continue
         try:
-            lines = path.read_text().splitlines(keepends=True)
-        except UnicodeDecodeError as exc:
-            raise DamagedFileError(path, one_line(exc), _MONITOR_ADVICE) from None
-        if not lines:  # created, nothing written yet: nothing to keep
-            continue
-        if len(lines) < 2 or not lines[0].startswith("#") or "r" not in next(csv.reader([lines[1]])):
-            raise DamagedFileError(
-                path, "no '#' header line and column line of a monitor file", _MONITOR_ADVICE
+            config = yaml.safe_load(path.read_text())
+        except (yaml.YAMLError, UnicodeDecodeError):
+            config = None
+        if not isinstance(config, dict) or not {"algo", "env", "hyperparams", "seed"} <= set(config):
+            raise ZooError(f"{path} is not a sb3-mqf run config (needs algo, env, hyperparams and seed)")
+        if not isinstance(config["hyperparams"], dict) or not isinstance(config["seed"], int):
+            raise ZooError(
+                f"{path}: hyperparams must be a mapping and seed an integer; restore them from the run's command"
             )
-        out.append((path, lines))
-    return out
+        if "timestep_factor" in config:
+            config.setdefault("indices_per_copy", config.pop("timestep_factor"))
+        return config
 
+    def write_config(self, config: dict[str, Any]) -> None:
+        """Write ``config.yml`` (atomically: it is rewritten on resume)."""
+        atomic_write(self.config_file, lambda tmp: tmp.write_text(yaml.safe_dump(config, sort_keys=False)))
 
-_MONITOR_ADVICE = (
-    "restore its first two lines, or move the file out of the run folder (its episodes are then lost)"
-)
+    def status(self, config: dict[str, Any]) -> str:
+        """``"complete"``, or a few words on why the run is not.
 
+        ``config["status"]`` decides; a config without the field (written before
+        it existed) is complete when its last evaluation reached its budget.
+        """
+        status = config.get("status")
+        if status in ("complete", "interrupted"):
+            return str(status)
+        if status == "running":
+            pid = self.lock().holder()
+            return f"still training (process {pid})" if pid is not None else "stopped while training"
+        if status is not None:
+            return f"status {status!r}"
+        steps = config.get("timesteps", {})
+        budget = steps.get("sb3_timesteps", {}).get("n_timesteps")
+        per_copy = int(config.get("indices_per_copy", 1))
+        if budget is None and steps.get("env_steps", {}).get("n_timesteps") is not None:
+            budget = int(steps["env_steps"]["n_timesteps"]) * per_copy
+        try:
+            evaluated, _ = self.read_evaluations(up_to=2**62)
+        except ZooError:
+            evaluated = []
+        if budget is not None and evaluated and evaluated[-1] >= int(budget):
+            return "complete"
+        reached = evaluated[-1] // per_copy if evaluated else 0
+        total = "?" if budget is None else int(budget) // per_copy
+        return f"no completion mark, evaluated up to {reached} of {total} env steps"
 
-def check_resumable_files(run_dir: str | Path) -> None:
-    """Read every file a resume rewrites (monitors, evaluations) before anything is written.
+    # -- evaluations ----------------------------------------------------------------
 
-    :raises DamagedFileError: the first that cannot be read
-    """
-    _monitor_lines(run_dir)
-    read_evaluations(run_dir, up_to=0)
+    def write_evaluations(
+        self,
+        sb3_timesteps: Sequence[int],
+        evaluations: Sequence[dict[str, np.ndarray]],
+        indices_per_copy: int,
+    ) -> None:
+        """Write all evaluations of the run so far to ``evaluations.npz`` and ``evaluations.csv``
+        (:func:`~sb3_mqf.zoo.evaluations.file_writers` says what they hold)."""
+        write_npz, write_csv = _evaluations.file_writers(sb3_timesteps, evaluations, indices_per_copy)
+        atomic_write(self.evaluations_npz, write_npz)
+        atomic_write(self.evaluations_csv, write_csv)
 
+    def read_evaluations(self, up_to: int) -> tuple[list[int], list[dict[str, np.ndarray]]]:
+        """The evaluations of ``evaluations.npz`` at SB3 timesteps ``<= up_to`` (none if there is no file).
 
-def trim_monitors(run_dir: str | Path, up_to: int) -> dict[int, tuple[float, list[str]]]:
-    """Drop the monitor rows of episodes that ended after SB3 timestep ``up_to``.
+        :return: ``(sb3_timesteps, evaluations)`` as :meth:`write_evaluations` takes them
+        """
+        if not self.evaluations_npz.exists():
+            return [], []
+        return _evaluations.read_npz(self.evaluations_npz, up_to)
 
-    A resumed run continues from its checkpoint; episodes a killed run logged
-    after it are played again, so their rows go (as evaluations after the
-    checkpoint do). Rows are matched by their ``sb3_timesteps`` column; files
-    written before it existed are kept as they are, except a half-written
-    last line.
+    def read_curve(self, metric: str) -> tuple[np.ndarray, np.ndarray]:
+        """Environment steps and the mean of ``metric`` over each evaluation's episodes.
 
-    :return: per env copy, the time ``t`` of its last kept row (0 if none) and the file's columns
-    """
-    out: dict[int, tuple[float, list[str]]] = {}
-    for path, lines in _monitor_lines(run_dir):
-        match = _MONITOR_RE.match(path.name)
-        assert match is not None
-        columns = next(csv.reader([lines[1]]))
-        steps = columns.index("sb3_timesteps") if "sb3_timesteps" in columns else None
-        kept: list[str] = []
-        last_t = 0.0
-        for line in lines[2:]:
-            row = next(csv.reader([line]), [])
+        :raises ZooError: no evaluations, a damaged file, or no such metric in it
+        """
+        if not self.evaluations_npz.is_file():
+            raise ZooError(f"{self} has no {EVALUATIONS_NPZ} yet")
+        return _evaluations.read_npz_curve(self.evaluations_npz, metric, self)
+
+    def write_final_evaluation(self, result: dict[str, Any], name: str = FINAL_EVALUATION) -> None:
+        """Write ``final_evaluation.json`` (or ``name``, see :func:`evaluation_file`); ``report`` prefers
+        the former over the training-time evaluations."""
+        text = _evaluations.final_evaluation_text(result)
+        atomic_write(self.path / name, lambda tmp: tmp.write_text(text))
+
+    def read_final_evaluation(self, name: str = FINAL_EVALUATION) -> dict[str, Any] | None:
+        """``final_evaluation.json``, or the file ``name`` (:func:`evaluation_file`); ``None`` when there
+        is none.
+
+        Files written before ``evaluate`` recorded them lack ``protocol`` (they are ``starts``),
+        ``n_envs``, ``candidate_set`` and ``episode_returns``.
+
+        :raises DamagedFileError: when it is not readable JSON
+        """
+        path = self.path / name
+        return _evaluations.parse_final_evaluation(path) if path.is_file() else None
+
+    # -- checkpoints ----------------------------------------------------------------
+
+    def remove_temporaries(self) -> list[Path]:
+        """Delete temporary files a killed process left in the folder (call it holding the run's lock)."""
+        leftovers = [p for p in self.path.glob(".*.tmp*") if p.is_file()]
+        for path in leftovers:
+            path.unlink(missing_ok=True)
+        return leftovers
+
+    def save_checkpoint(
+        self, model: Any, model_path: str | Path | None = None, replay_buffer: bool = True
+    ) -> None:
+        """Write a checkpoint (and the model to ``model_path`` if given), keeping the previous one.
+
+        ``replay_buffer=False`` writes the model only (the end of a run that does not keep its buffer).
+
+        The new model and buffer are written completely to temporary files before
+        anything is moved; then the current pair becomes the previous pair and the
+        new files take their place. A kill between any two steps leaves at least
+        one complete pair whose model and buffer have the same step counter.
+        """
+        steps = int(model.num_timesteps)
+        buffer = getattr(model, "replay_buffer", None)
+        pending: list[tuple[Path, Path]] = []
+        try:
+            if buffer is not None and replay_buffer:
+                pending.append(_write_tmp(self.replay_buffer, lambda p: save_replay_buffer(buffer, p, steps)))
+            pending.append(_write_tmp(self.checkpoint, model.save))
+            for current, previous in ((CHECKPOINT, CHECKPOINT_PREV), (REPLAY_BUFFER, REPLAY_BUFFER_PREV)):
+                if (self.path / current).exists():
+                    os.replace(self.path / current, self.path / previous)
+            for tmp, final in pending:
+                os.replace(tmp, final)
+        finally:
+            for tmp, _ in pending:
+                tmp.unlink(missing_ok=True)
+        self.legacy_replay_buffer.unlink(missing_ok=True)  # superseded by replay_buffer.npz
+        if model_path is not None:
+            atomic_write(model_path, model.save)
+
+    def history(self) -> list[tuple[int, Path]]:
+        """The run's ``rl_model_<N>_steps.zip`` files as ``(N, path)``, N (environment steps) ascending."""
+        found = ((_HISTORY_RE.match(p.name), p) for p in self.path.iterdir() if p.is_file())
+        return sorted((int(m.group(1)), p) for m, p in found if m)
+
+    def save_history(self, env_steps: int, keep: int) -> Path:
+        """Copy ``checkpoint.zip`` to ``rl_model_<env_steps>_steps.zip`` (atomically), keeping the last
+        ``keep`` (0: all of them)."""
+        path = self.path / history_file(env_steps)
+        atomic_write(path, lambda tmp: shutil.copyfile(self.checkpoint, tmp))
+        if keep > 0:
+            for _, old in self.history()[:-keep]:
+                old.unlink(missing_ok=True)
+        return path
+
+    def drop_history_after(self, env_steps: int) -> None:
+        """Remove history files saved after ``env_steps`` (by a killed run, past the checkpoint it resumes
+        from)."""
+        for steps, path in self.history():
+            if steps > env_steps:
+                path.unlink(missing_ok=True)
+
+    def discard_replay_buffers(self) -> None:
+        """Remove the replay buffers and the previous checkpoint (at the end of a completed run)."""
+        for name in (REPLAY_BUFFER, REPLAY_BUFFER_PREV, LEGACY_REPLAY_BUFFER, CHECKPOINT_PREV):
+            (self.path / name).unlink(missing_ok=True)
+
+    def resume_candidates(self) -> list[Path]:
+        """The run's checkpoints, latest first (``checkpoint.zip``, ``checkpoint.prev.zip``, those that exist)."""
+        return [path for path in (self.checkpoint, self.checkpoint_prev) if path.is_file()]
+
+    def load_for_resume(
+        self, cls: type, make_envs: Callable[[int], tuple[Any, Any]], **load_kwargs: Any
+    ) -> tuple[Any, Any, Any]:
+        """Load the latest good checkpoint of the run and its replay buffer, onto fresh envs.
+
+        Tries ``checkpoint.zip``, then ``checkpoint.prev.zip``; a damaged model or
+        buffer makes it fall back to the previous pair, with one line on stderr.
+        After a fallback the damaged files are renamed ``*.damaged.*`` and the good
+        pair becomes the latest, so the next checkpoint keeps it as the previous one.
+        Call it holding the run's lock.
+
+        :param cls: the algorithm class
+        :param make_envs: SB3 step counter of the checkpoint -> (training VecEnv, evaluation VecEnv)
+        :param load_kwargs: for ``cls.load`` (``device``, ``tensorboard_log``)
+        :return: ``(model, venv, eval_env)``
+        :raises ZooError: no checkpoint, or none that can be read (naming the damaged file)
+        """
+        candidates = self.resume_candidates()
+        if not candidates:
+            raise ZooError(f"--resume: {self} has no {CHECKPOINT} to continue from")
+        damaged: list[DamagedFileError] = []
+        for checkpoint in candidates:
             try:
-                if len(row) != len(columns) or not line.endswith("\n"):
-                    raise ValueError("half-written row")
-                if steps is not None and float(row[steps]) > up_to:
-                    continue
-                last_t = float(row[columns.index("t")])
-            except ValueError:
+                steps = checkpoint_steps(checkpoint)
+                buffer = self._buffer_of(checkpoint, steps)
+            except DamagedFileError as exc:
+                damaged.append(exc)
                 continue
-            kept.append(line)
-        if len(kept) != len(lines) - 2:
-            text = "".join(lines[:2] + kept)
-            # cast: mypy infers no type for a lambda with a default argument
-            atomic_write(path, cast(Callable[[Path], Any], lambda tmp, text=text: tmp.write_text(text)))
-        out[int(match.group(1))] = (last_t, columns)
-    return out
+            venv, eval_env = make_envs(steps)
+            try:
+                model = load_algorithm(cls, checkpoint, env=venv, **load_kwargs)
+                if buffer is not None:
+                    restore_replay_buffer(model, buffer)
+            except BaseException as exc:
+                venv.close()
+                eval_env.close()
+                if not isinstance(exc, DamagedFileError):
+                    raise
+                damaged.append(exc)
+                continue
+            if damaged:
+                _set_aside(damaged)
+            # The pair resumed from takes the latest names, so the next checkpoint keeps it as the previous.
+            if checkpoint != self.checkpoint:
+                os.replace(checkpoint, self.checkpoint)
+            if buffer == self.replay_buffer_prev:
+                os.replace(buffer, self.replay_buffer)
+            if buffer is None:
+                print(
+                    f"warning: {self} has no replay buffer of its checkpoint; continuing with an empty one",
+                    file=sys.stderr,
+                )
+            return model, venv, eval_env
+        first = damaged[0]
+        if first.path.name in (REPLAY_BUFFER, LEGACY_REPLAY_BUFFER) and len(candidates) == 1:
+            advice = "delete it to resume with an empty replay buffer, or start a new run"
+        else:
+            advice = "no earlier checkpoint to fall back on; start a new run"
+        raise first.with_advice(advice)
+
+    def _buffer_of(self, checkpoint: Path, steps: int) -> Path | None:
+        """The replay buffer file saved with ``checkpoint`` (the one of the same step), if there is one.
+
+        :raises DamagedFileError: when the buffer that belongs to it is damaged
+        """
+        latest = checkpoint == self.checkpoint
+        for path in (self.replay_buffer, self.replay_buffer_prev):
+            if not path.is_file():
+                continue
+            try:
+                if buffer_steps(path) == steps:
+                    return path
+            except DamagedFileError:
+                if path == (self.replay_buffer if latest else self.replay_buffer_prev):
+                    raise
+        legacy = self.legacy_replay_buffer
+        return legacy if latest and legacy.is_file() else None
+
+
+def _write_tmp(path: Path, write: Callable[[Path], Any]) -> tuple[Path, Path]:
+    tmp = temporary_path(path)
+    try:
+        write(tmp)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return tmp, path
+
+
+def _set_aside(damaged: list[DamagedFileError]) -> None:
+    """Rename the damaged files ``*.damaged.*`` and say that the run resumes from an earlier checkpoint."""
+    for exc in damaged:
+        if exc.path.exists():
+            os.replace(exc.path, exc.path.with_name(damaged_name(exc.path.name)))
+    names = ", ".join(f"{e.path.name} ({e.reason})" for e in damaged)
+    print(
+        f"warning: {damaged[0].path.parent}: damaged {names}, renamed *.damaged.*; "
+        "resuming from the previous checkpoint",
+        file=sys.stderr,
+    )

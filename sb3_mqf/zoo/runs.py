@@ -24,17 +24,7 @@ import numpy as np
 
 from sb3_mqf.zoo.algos import method_label
 from sb3_mqf.zoo.errors import ZooError
-from sb3_mqf.zoo.locks import lock_holder
-from sb3_mqf.zoo.run_folder import (
-    CONFIG,
-    env_folder_name,
-    evaluation_file,
-    load_config,
-    model_file,
-    read_curve,
-    read_evaluations,
-    read_final_evaluation,
-)
+from sb3_mqf.zoo.run_folder import CONFIG, RunFolder, env_folder_name, evaluation_file, model_file
 
 __all__ = [
     "Run",
@@ -125,8 +115,8 @@ def latest_run_of_each_seed(
     """
     found: dict[int, Path] = {}
     for _, path in numbered_runs(log_folder, algo, env_id):
-        if (path / CONFIG).is_file():
-            found[int(load_config(path)["seed"])] = path  # later runs overwrite earlier ones
+        if (run := RunFolder(path)).is_run():
+            found[int(run.load_config()["seed"])] = path  # later runs overwrite earlier ones
     root = Path(log_folder) / algo
     if seeds is None:
         if not found:
@@ -146,6 +136,11 @@ class Run:
     config: dict[str, Any]
     #: the final evaluation :meth:`final` reads: ``evaluate``'s protocol that wrote it
     protocol: str = "starts"
+
+    @cached_property
+    def folder(self) -> RunFolder:
+        """The run folder's files."""
+        return RunFolder(self.path)
 
     @property
     def label(self) -> str:
@@ -173,7 +168,7 @@ class Run:
     @cached_property
     def status(self) -> str:
         """``complete``, or why the run is not (see :func:`run_status`)."""
-        return run_status(self.path, self.config)
+        return self.folder.status(self.config)
 
     @property
     def complete(self) -> bool:
@@ -184,14 +179,14 @@ class Run:
 
         :raises ZooError: no evaluations, a damaged file, or no such metric in it
         """
-        return read_curve(self.path, metric)
+        return self.folder.read_curve(metric)
 
     @cached_property
     def final_evaluation(self) -> dict[str, Any] | None:
         """``final_evaluation.json`` (``final_evaluation_<protocol>.json`` under another
         :attr:`protocol`), read once per run; ``None`` when ``evaluate`` wrote none."""
-        return read_final_evaluation(
-            self.path, evaluation_file(model_file(self.env), self.env, self.protocol)
+        return self.folder.read_final_evaluation(
+            evaluation_file(model_file(self.env), self.env, self.protocol)
         )
 
     @cached_property
@@ -201,7 +196,7 @@ class Run:
         if self.final_evaluation is not None:
             return list(self.final_evaluation.get("metrics", {}))
         try:
-            _, evaluations = read_evaluations(self.path, up_to=2**62)
+            _, evaluations = self.folder.read_evaluations(up_to=2**62)
         except ZooError:
             return []
         return list(evaluations[-1]) if evaluations else []
@@ -221,35 +216,9 @@ class Run:
 
 
 def run_status(run_dir: str | Path, config: dict[str, Any]) -> str:
-    """``"complete"``, or a few words on why the run is not.
-
-    ``config["status"]`` decides; a config without the field (written before
-    it existed) is complete when its last evaluation reached its budget.
-    """
-    status = config.get("status")
-    if status == "complete":
-        return "complete"
-    if status == "interrupted":
-        return "interrupted"
-    if status == "running":
-        pid = lock_holder(run_dir)
-        return f"still training (process {pid})" if pid is not None else "stopped while training"
-    if status is not None:
-        return f"status {status!r}"
-    steps = config.get("timesteps", {})
-    budget = steps.get("sb3_timesteps", {}).get("n_timesteps")
-    per_copy = int(config.get("indices_per_copy", 1))
-    if budget is None and steps.get("env_steps", {}).get("n_timesteps") is not None:
-        budget = int(steps["env_steps"]["n_timesteps"]) * per_copy
-    try:
-        evaluated, _ = read_evaluations(run_dir, up_to=2**62)
-    except ZooError:
-        evaluated = []
-    if budget is not None and evaluated and evaluated[-1] >= int(budget):
-        return "complete"
-    reached = evaluated[-1] // per_copy if evaluated else 0
-    total = "?" if budget is None else int(budget) // per_copy
-    return f"no completion mark, evaluated up to {reached} of {total} env steps"
+    """``"complete"``, or a few words on why the run is not (:meth:`RunFolder.status
+    <sb3_mqf.zoo.run_folder.RunFolder.status>`)."""
+    return RunFolder(run_dir).status(config)
 
 
 def split_unfinished(runs: Sequence[Run], include: bool, command: str) -> list[Run]:
@@ -307,7 +276,9 @@ def find_runs(log_folder: str | Path | Sequence[str | Path], env_id: str | None 
     for folder in map(Path, folders):
         if not folder.is_dir():
             raise ZooError(f"log folder {folder} does not exist")
-        runs += [Run(path.parent, load_config(path.parent)) for path in sorted(folder.rglob(CONFIG))]
+        runs += [
+            Run(path.parent, RunFolder(path.parent).load_config()) for path in sorted(folder.rglob(CONFIG))
+        ]
     return [run for run in runs if env_id is None or run.env == env_id]
 
 

@@ -46,12 +46,10 @@ import yaml
 
 from sb3_mqf.zoo.algos import method_label
 from sb3_mqf.zoo.build import check_buildable, prepare
-from sb3_mqf.zoo.checkpoints import resume_candidates
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.hyperparams import entry_key, parse_overrides
 from sb3_mqf.zoo.job import INTERRUPTED, TrainJob, check_job_options, run_job
-from sb3_mqf.zoo.locks import wait_for_foreign_lock
-from sb3_mqf.zoo.run_folder import CONFIG, env_folder_name, load_config, write_config
+from sb3_mqf.zoo.run_folder import RunFolder, env_folder_name
 from sb3_mqf.zoo.runs import allocate_run_dirs, numbered_runs
 
 __all__ = ["Cell", "find_cell_run", "grid_points", "import_ray", "sweep", "sweep_command", "user_modules"]
@@ -154,10 +152,10 @@ def find_cell_run(log_folder: str | Path, cell: Cell, hyperparams: dict[str, Any
     """
     found: list[tuple[bool, Path]] = []
     for _, path in numbered_runs(log_folder, cell.algo, cell.env_id):
-        if not (path / CONFIG).is_file():
+        if not (run := RunFolder(path)).is_run():
             continue
         try:
-            config = load_config(path)
+            config = run.load_config()
         except ZooError:
             continue
         if (
@@ -176,8 +174,7 @@ def find_cell_run(log_folder: str | Path, cell: Cell, hyperparams: dict[str, Any
 def _queue(log_folder: str | Path, cell: Cell, hyperparams: dict[str, Any], conf_file: str) -> Path:
     """A new run folder for ``cell``, its config naming the cell (``status: queued``)."""
     (run_dir,) = allocate_run_dirs(log_folder, cell.algo, cell.env_id, 1)
-    write_config(
-        run_dir,
+    RunFolder(run_dir).write_config(
         {
             "algo": cell.algo,
             "env": cell.env_id,
@@ -201,13 +198,14 @@ def _run_cell(job: TrainJob) -> dict[str, Any]:
     long enough, which this task waits for.
     """
     start = time.monotonic()
-    owner = wait_for_foreign_lock(job.run_dir)
+    run = RunFolder(job.run_dir)
+    owner = run.lock().wait_for_foreign()
     if owner is not None:  # checked first: a new run's job removes its folder on errors
         where = f" on host {owner[1]}" if owner[1] else ""
         return _result(
             2, f"{job.run_dir} is in use: process {owner[0]}{where} holds its lock", None, False, start
         )
-    resume = bool(resume_candidates(job.run_dir))
+    resume = bool(run.resume_candidates())
     try:
         code, message = run_job(job, resume=resume), None
     except ZooError as exc:
@@ -224,7 +222,7 @@ def _result(
     status, steps = None, None
     if run_dir is not None:
         try:
-            config = load_config(run_dir)
+            config = RunFolder(run_dir).load_config()
             status = config.get("status")
             steps = config.get("timesteps", {}).get("env_steps", {}).get("n_timesteps")
         except ZooError:
@@ -333,7 +331,10 @@ def _cell_jobs(args: Any, command: str) -> tuple[list[tuple[Cell, TrainJob]], li
         for seed in args.seeds:
             cell = Cell(algo, env_id, seed, point)
             run_dir = find_cell_run(log_folder, cell, hyperparams)
-            if run_dir is not None and load_config(run_dir).get("status") in ("complete", "failed"):
+            if run_dir is not None and RunFolder(run_dir).load_config().get("status") in (
+                "complete",
+                "failed",
+            ):
                 done.append((cell, run_dir))  # a failed run is kept as the record, not trained again
                 continue
             if run_dir is None:
@@ -373,7 +374,7 @@ def sweep(args: Any) -> int:
     failed: list[str] = []
     kept: list[str] = []  # failed for good: status failed, why in config.yml and traceback.txt
     for cell, run_dir in done:
-        config = load_config(run_dir)
+        config = RunFolder(run_dir).load_config()
         if config.get("status") == "failed":
             print(
                 f"failed: {cell}: {run_dir}: {config.get('failed_by', 'status failed')} (kept, not run again)"

@@ -22,12 +22,11 @@ from tqdm import tqdm
 
 from sb3_mqf.zoo.build import EVAL_SEED_OFFSET, check_buildable, check_counts, prepare
 from sb3_mqf.zoo.callbacks import check_callback_trust
-from sb3_mqf.zoo.checkpoints import resume_candidates
 from sb3_mqf.zoo.env_ids import check_run_env
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.hyperparams import entry_key, rebudget
 from sb3_mqf.zoo.job import INTERRUPTED, TrainJob, run_job, tensorboard_folder
-from sb3_mqf.zoo.run_folder import CHECKPOINT, CONFIG, load_config
+from sb3_mqf.zoo.run_folder import CHECKPOINT, RunFolder
 from sb3_mqf.zoo.runs import allocate_run_dirs, find_run, latest_run_of_each_seed
 from sb3_mqf.zoo.tracking import tracking_settings
 
@@ -66,7 +65,7 @@ def _run_in_worker(job: TrainJob, resume: bool) -> tuple[int, str | None]:
 def _status_of(run_dir: str) -> str:
     """A run's ``status`` once its job has ended, or why it has none."""
     try:
-        return str(load_config(run_dir).get("status"))
+        return str(RunFolder(run_dir).load_config().get("status"))
     except ZooError:
         return "no config (removed or never written)"
 
@@ -209,7 +208,8 @@ def resume_run(args: Any, command: str) -> int:
             raise ZooError(f"--resume: {exc}") from None
     jobs = []
     for run_dir in run_dirs:
-        config = load_config(run_dir)
+        run = RunFolder(run_dir)
+        config = run.load_config()
         check_run_env(str(config.get("env", "")), run_dir, getattr(args, "trust_env", False))
         check_callback_trust(
             config["hyperparams"].get("callback"), run_dir, getattr(args, "trust_env", False)
@@ -223,12 +223,12 @@ def resume_run(args: Any, command: str) -> int:
         if config.get("status") == "complete" and args.n_timesteps in (None, budget):
             print(f"{run_dir}: complete at {budget} env steps, nothing to do")  # nothing to load either
             continue
-        if not resume_candidates(run_dir):
+        if not run.resume_candidates():
             raise ZooError(f"--resume: {run_dir} has no {CHECKPOINT} to continue from")
         hyperparams = dict(config["hyperparams"])
         if args.n_timesteps is not None:
             rebudget(hyperparams, int(args.n_timesteps))  # schedules keep their lengths in env steps
-        check_counts(hyperparams, config["env"], run_dir / CONFIG, {"n_timesteps": "-n/--n-timesteps"})
+        check_counts(hyperparams, config["env"], run.config_file, {"n_timesteps": "-n/--n-timesteps"})
         check_tensorboard(config.get("tensorboard_log"))
         steps = config["timesteps"]["env_steps"]
         jobs.append(
