@@ -32,6 +32,7 @@ from sb3_mqf.zoo.hyperparams import (
 
 __all__ = [
     "EVAL_SEED_OFFSET",
+    "VEC_ENVS",
     "apply_schedules",
     "build_model",
     "check_buildable",
@@ -46,6 +47,9 @@ __all__ = [
 
 #: The evaluation env of a run with seed ``s`` is seeded ``s + EVAL_SEED_OFFSET``.
 EVAL_SEED_OFFSET = 10_000
+#: ``train --vec-env``: where the env copies run (the agents layout's ``subproc`` is SuperSuit's
+#: process pool, one copy per process; the central layout and gymnasium ids use SB3's SubprocVecEnv).
+VEC_ENVS = ("dummy", "subproc")
 
 
 def prepare(
@@ -145,36 +149,54 @@ def make_env(
     n_envs: int,
     seed: int,
     render_mode: str | None = None,
+    vec_env: str = "dummy",
 ) -> Any:
-    """A VecEnv of ``algo``'s layout with the entry's ``env_kwargs`` (``module:callable`` ids are imported).
+    """A VecEnv of ``algo``'s layout with the entry's ``env_kwargs`` (``module:callable`` ids are imported),
+    its copies in this process (``vec_env="dummy"``) or one process each (``"subproc"``, see :data:`VEC_ENVS`).
 
     :raises ZooError: when the env refuses its ``env_kwargs`` or the layouts cannot hold it
     """
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
     from sb3_mqf.envs import make_vec_env
+
+    if vec_env not in VEC_ENVS:
+        raise ZooError(f"--vec-env {vec_env!r}: choose one of {', '.join(VEC_ENVS)}")
+    cls = SubprocVecEnv if vec_env == "subproc" else DummyVecEnv
 
     env_kwargs = dict(hyperparams.get("env_kwargs") or {})
     if render_mode is not None:
         env_kwargs["render_mode"] = render_mode
     env = checked_factory(env_id) if is_factory_id(env_id) else env_id
     try:
-        return make_vec_env(env, n_envs=n_envs, layout=env_layout(algo), seed=seed, env_kwargs=env_kwargs)
+        return make_vec_env(
+            env, n_envs=n_envs, layout=env_layout(algo), seed=seed, env_kwargs=env_kwargs, vec_env_cls=cls
+        )
     except (TypeError, ValueError) as exc:
         raise ZooError(f"cannot build {env_id!r} with env_kwargs {env_kwargs}: {exc}") from None
 
 
-def make_envs(algo: str, env_id: str, hyperparams: dict[str, Any], seed: int) -> tuple[Any, Any]:
+def make_envs(
+    algo: str, env_id: str, hyperparams: dict[str, Any], seed: int, vec_env: str = "dummy"
+) -> tuple[Any, Any]:
     """The training VecEnv (``n_envs`` copies) and the evaluation VecEnv (``n_eval_envs`` copies, default
-    one, seed + 10 000; ``eval_env_kwargs`` over ``env_kwargs``).
+    one, seed + 10 000; ``eval_env_kwargs`` over ``env_kwargs``), both of ``vec_env`` (:func:`make_env`).
 
     Training episodes are written to the run folder by
     :class:`~sb3_mqf.zoo.monitors.MonitorCallback`, not by ``monitor_dir``,
     so that every layout's monitor files have the scenario metrics as columns.
     """
-    venv = make_env(algo, env_id, hyperparams, int(hyperparams.get("n_envs", 1)), seed)
+    venv = make_env(algo, env_id, hyperparams, int(hyperparams.get("n_envs", 1)), seed, vec_env=vec_env)
     eval_kwargs = {**(hyperparams.get("env_kwargs") or {}), **(hyperparams.get("eval_env_kwargs") or {})}
     eval_hyperparams = {**hyperparams, "env_kwargs": eval_kwargs}
     n_copies = int(hyperparams.get("n_eval_envs", 1))
-    return venv, make_env(algo, env_id, eval_hyperparams, n_copies, seed + EVAL_SEED_OFFSET)
+    try:
+        return venv, make_env(
+            algo, env_id, eval_hyperparams, n_copies, seed + EVAL_SEED_OFFSET, vec_env=vec_env
+        )
+    except BaseException:
+        venv.close()
+        raise
 
 
 def build_model(
@@ -266,7 +288,9 @@ def _first_step(venv: Any) -> None:
         raise ZooError(str(exc)) from None
 
 
-def check_buildable(algo: str, env_id: str, hyperparams: dict[str, Any], device: str = "auto") -> None:
+def check_buildable(
+    algo: str, env_id: str, hyperparams: dict[str, Any], device: str = "auto", vec_env: str = "dummy"
+) -> None:
     """Build the run's envs, model and ``callback`` key's callbacks once and discard them: every error of
     :func:`build_model`, before anything is written.
 
@@ -277,7 +301,7 @@ def check_buildable(algo: str, env_id: str, hyperparams: dict[str, Any], device:
 
     check_device(device)
     make_callbacks(hyperparams.get("callback"))
-    venv, eval_env = make_envs(algo, env_id, hyperparams, seed=0)
+    venv, eval_env = make_envs(algo, env_id, hyperparams, seed=0, vec_env=vec_env)
     try:
         with warnings.catch_warnings():  # the real build warns again; say it once
             warnings.simplefilter("ignore")

@@ -4,7 +4,7 @@ Flags are named as rl-baselines3-zoo names them (``--algo``, ``--env``, ``-n``,
 ``--seed``, ``-f/--log-folder``, ``--hyperparams``, ``--conf-file``,
 ``--eval-freq``, ``--eval-episodes``, ``--save-freq``, ``-tb``, ``--device``,
 ``--progress``, ``--env-kwargs``), plus ``--seeds`` / ``--n-jobs`` for several
-seeds in parallel processes, ``--resume`` and ``--keep-checkpoints``. Every user error ends in one line on stderr and
+seeds in parallel processes, ``-i``, ``--vec-env``, ``-uuid``, ``--resume`` and ``--keep-checkpoints``. Every user error ends in one line on stderr and
 exit status 2, never a traceback. ``python -m sb3_mqf.zoo`` runs the same command.
 """
 
@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from typing import Any, NoReturn
 
 from sb3_mqf.zoo.algos import ALGOS
+from sb3_mqf.zoo.build import VEC_ENVS
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.evaluate import add_evaluate_parser
 from sb3_mqf.zoo.job import check_job_options
@@ -41,9 +42,30 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(USAGE_ERROR)
 
 
-def _add_train(sub: Any) -> None:
+def _shared() -> tuple[argparse.ArgumentParser, argparse.ArgumentParser]:
+    """Options of train, optimize and sweep alike (``common``), and those of train and sweep (``runs``)."""
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("-f", "--log-folder", default="logs", help="log folder (default: logs)")
+    common.add_argument(
+        "--env-kwargs",
+        nargs="+",
+        default=None,
+        metavar="KEY:VALUE",
+        help="env constructor arguments over the entry's env_kwargs, e.g. continuous_actions:True N:2",
+    )
+    common.add_argument("--device", default="auto", help="torch device (auto, cpu, cuda)")
+    runs = argparse.ArgumentParser(add_help=False)
+    runs.add_argument(
+        "--eval-freq", type=int, default=10_000, help="evaluate every N env steps (<= 0: at the end)"
+    )
+    runs.add_argument("--eval-episodes", type=int, default=10, help="greedy test episodes per evaluation")
+    return common, runs
+
+
+def _add_train(sub: Any, common: argparse.ArgumentParser, runs: argparse.ArgumentParser) -> None:
     p = sub.add_parser(
         "train",
+        parents=[common, runs],
         help="train an algorithm on an env with its zoo_configs/ hyperparameters",
         description="Train one run per seed. Counts (-n, --eval-freq, --save-freq and the YAML's n_timesteps, "
         "learning_starts, buffer_size) are environment steps; the run's config.yml also gives them in SB3 "
@@ -56,13 +78,6 @@ def _add_train(sub: Any) -> None:
         "with homogeneous Box spaces as module:callable, e.g. mpe2.simple_spread_v3:parallel_env",
     )
     p.add_argument(
-        "--env-kwargs",
-        nargs="+",
-        default=None,
-        metavar="KEY:VALUE",
-        help="env constructor arguments over the entry's env_kwargs, e.g. continuous_actions:True N:2",
-    )
-    p.add_argument(
         "-n",
         "--n-timesteps",
         type=int,
@@ -73,7 +88,25 @@ def _add_train(sub: Any) -> None:
     p.add_argument("--seed", type=int, default=-1, help="random seed (-1: draw one; saved in config.yml)")
     p.add_argument("--seeds", type=int, nargs="+", default=None, help="several seeds, one run each")
     p.add_argument("--n-jobs", type=int, default=1, help="runs trained in parallel processes (with --seeds)")
-    p.add_argument("-f", "--log-folder", default="logs", help="log folder (default: logs)")
+    p.add_argument(
+        "--vec-env",
+        choices=VEC_ENVS,
+        default=None,
+        help="where the n_envs copies run: dummy (this process, the default) or subproc (a process each: "
+        "SuperSuit's pool in the agents layout, SB3's SubprocVecEnv otherwise); recorded in config.yml",
+    )
+    p.add_argument(
+        "-i",
+        "--trained-agent",
+        default=None,
+        metavar="PATH",
+        help="start a new run from a saved agent: a model .zip or a run folder (its final model); its "
+        "weights, optimiser and replay_buffer.npz of the same step; -n counts the steps added, "
+        "learning_starts applies again, epsilon and lin_ schedules go on from the agent's env steps",
+    )
+    p.add_argument(
+        "-uuid", "--uuid", action="store_true", help="append a UUID to the run folder: <env>_<n>_<uuid>"
+    )
     p.add_argument(
         "--hyperparams",
         nargs="+",
@@ -88,10 +121,6 @@ def _add_train(sub: Any) -> None:
         help='the runs\' name in plots and reports, for a variant of a method, e.g. "MQF (Huber)" with '
         "--hyperparams loss:huber (default: the method's name, from --algo and the settings that name it)",
     )
-    p.add_argument(
-        "--eval-freq", type=int, default=10_000, help="evaluate every N env steps (<= 0: at the end)"
-    )
-    p.add_argument("--eval-episodes", type=int, default=10, help="greedy test episodes per evaluation")
     p.add_argument(
         "--n-eval-envs",
         type=int,
@@ -123,7 +152,6 @@ def _add_train(sub: Any) -> None:
         metavar="DIR",
         help="TensorBoard events: bare -tb writes <run>/tb, -tb DIR writes DIR/<env>/<algo>_<n>",
     )
-    p.add_argument("--device", default="auto", help="torch device (auto, cpu, cuda)")
     p.add_argument(
         "--num-threads",
         type=int,
@@ -199,6 +227,8 @@ def _train(args: argparse.Namespace) -> int:
             raise ZooError("--label is set when a run starts; a resumed run keeps its own")
         if not args.label.strip() or any(c in args.label for c in "|\n"):
             raise ZooError(f"--label {args.label!r}: give a name without '|' or line breaks (a table cell)")
+    if args.resume is not None and (args.trained_agent or args.uuid):
+        raise ZooError("-i/--trained-agent and -uuid start a new run; --resume continues its own folder")
     if args.resume is not None and (args.env_kwargs or args.eval_env_kwargs or args.n_eval_envs is not None):
         raise ZooError(
             "--env-kwargs, --eval-env-kwargs and --n-eval-envs are set when a run starts; a resumed run "
@@ -286,9 +316,10 @@ def _add_report(sub: Any) -> None:
     p.set_defaults(func=report_command)
 
 
-def _add_optimize(sub: Any) -> None:
+def _add_optimize(sub: Any, common: argparse.ArgumentParser) -> None:
     p = sub.add_parser(
         "optimize",
+        parents=[common],
         help="search hyperparameters with Optuna; writes the best as a zoo_configs entry",
         description="Hyperparameter search (Optuna) over the algorithm's search space "
         "(sb3_mqf/zoo/search_spaces.py), starting from its zoo_configs/ entry; --hyperparams fixes keys. "
@@ -298,7 +329,6 @@ def _add_optimize(sub: Any) -> None:
     )
     p.add_argument("--algo", required=True, help=f"algorithm: {', '.join(ALGOS)}")
     p.add_argument("--env", required=True, help="env id (or module:callable, as for train)")
-    p.add_argument("--env-kwargs", nargs="+", default=None, metavar="KEY:VALUE", help="as for train")
     p.add_argument(
         "-n",
         "--n-timesteps",
@@ -343,12 +373,17 @@ def _add_optimize(sub: Any) -> None:
     )
     p.add_argument("--n-jobs", type=int, default=1, help="trials run in parallel threads of this worker")
     p.add_argument("--seed", type=int, default=-1, help="sampler and training seed (-1: draw one)")
-    p.add_argument("-f", "--log-folder", default="logs", help="log folder (default: logs)")
+    p.add_argument(
+        "--optimization-log-path",
+        default=None,
+        metavar="PATH",
+        help="keep each trial's run (monitor files, evaluations, final model, trial.yml) in PATH/trial_<n>/ "
+        "(default: only its evaluations, in <search folder>/trials/trial_<n>/)",
+    )
     p.add_argument(
         "--hyperparams", nargs="+", default=None, metavar="KEY:VALUE", help="keys fixed, not searched"
     )
     p.add_argument("-conf", "--conf-file", default=None, help="YAML file instead of zoo_configs/<algo>.yml")
-    p.add_argument("--device", default="auto", help="torch device (auto, cpu, cuda)")
     p.add_argument(
         "--verbose",
         type=int,
@@ -358,9 +393,10 @@ def _add_optimize(sub: Any) -> None:
     p.set_defaults(func=optimize_command)
 
 
-def _add_sweep(sub: Any) -> None:
+def _add_sweep(sub: Any, common: argparse.ArgumentParser, runs: argparse.ArgumentParser) -> None:
     p = sub.add_parser(
         "sweep",
+        parents=[common, runs],
         help="a grid of train runs (algos x envs x seeds x --grid) as Ray tasks, on this machine or a Ray cluster",
         description="Train every cell of --algos x --envs x --seeds (x the --grid values) as a Ray task, one CPU and one ordinary "
         "run folder per run. A run whose worker dies is retried from its last checkpoint; running the same "
@@ -371,7 +407,6 @@ def _add_sweep(sub: Any) -> None:
     p.add_argument("--envs", nargs="+", required=True, help="env ids")
     p.add_argument("--seeds", type=int, nargs="+", required=True, help="seeds, one run per cell each")
     p.add_argument("-n", "--n-timesteps", type=int, default=None, help="budget in env steps (as train)")
-    p.add_argument("-f", "--log-folder", default="logs", help="log folder (default: logs)")
     p.add_argument(
         "--hyperparams", nargs="+", default=None, metavar="KEY:VALUE", help="override YAML keys (as train)"
     )
@@ -382,13 +417,6 @@ def _add_sweep(sub: Any) -> None:
         metavar="KEY:V1,V2",
         help="also sweep these YAML keys over their values, e.g. loss:mse,huber tau:0.005,0.01 (every "
         "combination; each point's runs are named by it in the report, e.g. MQF [loss=huber])",
-    )
-    p.add_argument(
-        "--env-kwargs",
-        nargs="+",
-        default=None,
-        metavar="KEY:VALUE",
-        help="env constructor arguments of every env (as train), e.g. continuous_actions:True",
     )
     p.add_argument(
         "--address",
@@ -405,13 +433,8 @@ def _add_sweep(sub: Any) -> None:
         help=f"retries of a run whose worker died (default {DEFAULT_MAX_RETRIES})",
     )
     p.add_argument(
-        "--eval-freq", type=int, default=10_000, help="evaluate every N env steps (<= 0: at the end)"
-    )
-    p.add_argument("--eval-episodes", type=int, default=10, help="greedy test episodes per evaluation")
-    p.add_argument(
         "--save-freq", type=int, default=None, help="checkpoint every N env steps (default: a tenth of -n)"
     )
-    p.add_argument("--device", default="auto", help="torch device (auto, cpu, cuda)")
     p.set_defaults(func=sweep_command)
 
 
@@ -430,12 +453,13 @@ def build_parser() -> argparse.ArgumentParser:
         dest="command", metavar="{train,evaluate,plot,report,optimize,sweep}", parser_class=_Parser
     )
     sub.required = True
-    _add_train(sub)
+    common, runs = _shared()
+    _add_train(sub, common, runs)
     add_evaluate_parser(sub)
     _add_plot(sub)
     _add_report(sub)
-    _add_optimize(sub)
-    _add_sweep(sub)
+    _add_optimize(sub, common)
+    _add_sweep(sub, common, runs)
     return parser
 
 

@@ -31,6 +31,8 @@ from sb3_mqf.zoo.build import apply_schedules, build_model, make_envs, memory_er
 from sb3_mqf.zoo.errors import RunFailedError, ZooError, one_line
 from sb3_mqf.zoo.hyperparams import schedule_lengths, to_sb3_timesteps
 from sb3_mqf.zoo.run_folder import TRACEBACK, RunFolder, env_folder_name
+from sb3_mqf.zoo.runs import run_number
+from sb3_mqf.zoo.trained_agent import continue_schedules, start_from
 
 __all__ = ["INTERRUPTED", "TrainJob", "run_job", "tensorboard_folder"]
 
@@ -69,6 +71,10 @@ class TrainJob:
         method's, from the algorithm and its settings (:func:`~sb3_mqf.zoo.algos.method_label`)
     :param tracking: experiment trackers (``--track``): tracker -> settings, see
         :func:`~sb3_mqf.zoo.tracking.tracking_settings`
+    :param vec_env: ``dummy`` (every env copy in this process) or ``subproc`` (one process per copy)
+    :param trained_agent: the saved agent the run starts from (``-i``), as
+        :func:`~sb3_mqf.zoo.trained_agent.origin` and :func:`~sb3_mqf.zoo.trained_agent.check_start`
+        describe it; ``None``: a fresh model
     """
 
     algo: str
@@ -94,6 +100,8 @@ class TrainJob:
     callbacks: list[Any] = field(default_factory=list)
     tracking: dict[str, dict[str, Any]] = field(default_factory=dict)
     label: str | None = None
+    vec_env: str = "dummy"
+    trained_agent: dict[str, Any] | None = None
 
 
 def check_job_options(eval_episodes: int, save_freq: int | None) -> None:
@@ -199,17 +207,22 @@ def _build(job: TrainJob, run: RunFolder, resume: bool) -> tuple[Any, Any, Any]:
         # A resumed run reseeds its envs with seed + steps done, so it does not replay its first episodes.
         model, venv, eval_env = run.load_for_resume(
             cls,
-            lambda steps: make_envs(job.algo, job.env_id, job.hyperparams, job.seed + steps),
+            lambda steps: make_envs(job.algo, job.env_id, job.hyperparams, job.seed + steps, job.vec_env),
             device=job.device,
             tensorboard_log=job.tensorboard_log,
         )
         apply_schedules(model, job.hyperparams)  # their lengths in env steps, whatever the new budget
+        if job.trained_agent is not None:
+            continue_schedules(model, job.trained_agent["env_steps"], job.hyperparams)
         return model, venv, eval_env
-    venv, eval_env = make_envs(job.algo, job.env_id, job.hyperparams, job.seed)
+    venv, eval_env = make_envs(job.algo, job.env_id, job.hyperparams, job.seed, job.vec_env)
     try:
         model = build_model(
             job.algo, job.hyperparams, venv, job.seed, job.device, job.tensorboard_log, job.verbose
         )
+        if job.trained_agent is not None:
+            start_from(model, job.trained_agent, venv)
+            continue_schedules(model, job.trained_agent["env_steps"], job.hyperparams)
     except BaseException:
         venv.close()
         eval_env.close()
@@ -218,6 +231,7 @@ def _build(job: TrainJob, run: RunFolder, resume: bool) -> tuple[Any, Any, Any]:
 
 
 def _new_config(job: TrainJob, venv: Any, per_copy: int) -> dict[str, Any]:
+    number, uuid = run_number(job.run_dir)
     return {
         "algo": job.algo,
         "label": job.label or method_label(job.algo, job.hyperparams),
@@ -225,7 +239,10 @@ def _new_config(job: TrainJob, venv: Any, per_copy: int) -> dict[str, Any]:
         "env": job.env_id,
         "env_folder": env_folder_name(job.env_id),
         "seed": job.seed,
-        "run": Path(job.run_dir).name.rsplit("_", 1)[-1],
+        "run": number,
+        **({"uuid": uuid} if uuid else {}),
+        **({"trained_agent": dict(job.trained_agent)} if job.trained_agent else {}),
+        "vec_env": job.vec_env,
         "layout": getattr(venv, "layout", "single"),
         "n_agents": int(getattr(venv, "n_agents", 1)),
         "indices_per_copy": per_copy,
@@ -267,6 +284,7 @@ def _continued_config(job: TrainJob, run: RunFolder, model: Any, per_copy: int) 
     config["hyperparams"] = job.hyperparams
     config["schedules"] = schedule_lengths(job.hyperparams)
     config["timesteps"] = counts
+    config["vec_env"] = job.vec_env
     config.setdefault("resumed", []).append({"from_env_steps": done, "command": job.command})
     return config
 

@@ -26,7 +26,10 @@ search. Every worker writes into its search folder, when it ends:
 ``optimization_history.png``, ``param_importances.png``, ``intermediate_values.png``
     Optuna's plots (:mod:`optuna.visualization.matplotlib`);
 ``trials/trial_<n>/``
-    each trial's evaluations (``evaluations.csv`` / ``.npz``, as in a run folder).
+    each trial's evaluations (``evaluations.csv`` / ``.npz``, as in a run folder); with
+    ``--optimization-log-path PATH`` (rl-zoo's) each trial's run goes to ``PATH/trial_<n>/`` instead:
+    its evaluations, monitor files (``<copy>.monitor.csv``), final model (``<env>.zip``, also of a
+    pruned trial) and ``trial.yml`` (algo, env, seed, hyperparameters).
 
 This module runs the trials; the study's storage, sampler and pruner are
 :mod:`sb3_mqf.zoo.study`'s, the files :mod:`sb3_mqf.zoo.search_files`' and the
@@ -52,7 +55,7 @@ from sb3_mqf.zoo.evaluations import collect_episodes
 from sb3_mqf.zoo.hyperparams import parse_overrides, validate_keys
 from sb3_mqf.zoo.job import INTERRUPTED
 from sb3_mqf.zoo.random_policy import UniformRandomPolicy
-from sb3_mqf.zoo.run_folder import RunFolder
+from sb3_mqf.zoo.run_folder import RunFolder, atomic_write
 from sb3_mqf.zoo.search_files import (
     BEST_FILE,
     TRIALS_FILE,
@@ -76,7 +79,10 @@ from sb3_mqf.zoo.study import (
 from sb3_mqf.zoo.trial_callback import MetricMissingError, TrialEvalCallback
 
 # PRUNERS and SAMPLERS are the choices of the command line's --pruner and --sampler.
-__all__ = ["PRUNERS", "SAMPLERS", "Search", "optimize_command", "run_search"]
+__all__ = ["PRUNERS", "SAMPLERS", "TRIAL_FILE", "Search", "optimize_command", "run_search"]
+
+#: what an ``--optimization-log-path`` trial trained, in its folder
+TRIAL_FILE = "trial.yml"
 
 
 @dataclass
@@ -96,6 +102,8 @@ class Search:
     :param seed: the training seed of this worker's trials
     :param device: torch device
     :param verbose: 1 prints one line per trial
+    :param log_path: ``--optimization-log-path``: each trial's whole run in ``<log_path>/trial_<n>/``
+        (``None``: its evaluations only, in ``<folder>/trials/trial_<n>/``)
     """
 
     algo: str
@@ -111,6 +119,7 @@ class Search:
     seed: int = 0
     device: str = "auto"
     verbose: int = 1
+    log_path: Path | None = None
     fatal: list[BaseException] = field(default_factory=list)
 
     @property
@@ -162,31 +171,49 @@ class Search:
     def _train(self, trial: Any, hyperparams: dict[str, Any]) -> TrialEvalCallback:
         from sb3_mqf.common.utils import indices_per_copy
 
-        run_dir = self.folder / "trials" / f"trial_{trial.number}"
+        name = f"trial_{trial.number}"
+        run_dir = self.folder / "trials" / name if self.log_path is None else self.log_path / name
         run_dir.mkdir(parents=True, exist_ok=True)
+        run = RunFolder(run_dir)
         venv, eval_env = make_envs(self.algo, self.env_id, hyperparams, self.seed)
         try:
             model = build_model(self.algo, hyperparams, venv, self.seed, self.device)
             per_copy = indices_per_copy(venv)
             callback = TrialEvalCallback(
-                trial,
-                self.metric,
-                eval_env,
-                RunFolder(run_dir),
-                self.eval_freq * per_copy,
-                self.eval_episodes,
+                trial, self.metric, eval_env, run, self.eval_freq * per_copy, self.eval_episodes
             )
+            callbacks: list[Any] = [callback]
+            if self.log_path is not None:
+                from sb3_mqf.zoo.monitors import MonitorCallback
+
+                _write_trial(run, self, trial.number, hyperparams)
+                callbacks.insert(0, MonitorCallback(run, self.env_id))
             try:
-                model.learn(int(hyperparams["n_timesteps"]) * per_copy, callback=callback)
+                model.learn(int(hyperparams["n_timesteps"]) * per_copy, callback=callbacks)
             except (RuntimeError, MemoryError) as exc:
                 error = memory_error(exc, hyperparams, "training")
                 if error is None:
                     raise
                 raise error from None
+            finally:
+                if self.log_path is not None:
+                    callbacks[0].close()
+            if self.log_path is not None:
+                atomic_write(run.model(self.env_id), model.save)
             return callback
         finally:
             venv.close()
             eval_env.close()
+
+
+def _write_trial(run: RunFolder, search: Search, number: int, hyperparams: dict[str, Any]) -> None:
+    """``trial.yml`` of an ``--optimization-log-path`` trial: what it trained (not a ``config.yml``, so
+    that ``report`` and ``plot`` do not count trials as runs)."""
+    import yaml
+
+    what = {"trial": number, "algo": search.algo, "env": search.env_id, "seed": search.seed}
+    text = yaml.safe_dump({**what, "hyperparams": hyperparams}, sort_keys=False)
+    atomic_write(run.path / TRIAL_FILE, lambda tmp: tmp.write_text(text))
 
 
 def run_search(
@@ -274,6 +301,23 @@ def _check_env(algo: str, env_id: str, entry: dict[str, Any], seed: int, metric:
         raise ZooError(f"--metric {metric!r} is not measured on {env_id}; metrics: {names}")
 
 
+def _log_path(path: str | None) -> Path | None:
+    """``--optimization-log-path``, created; ``None`` without it.
+
+    :raises ZooError: a path that is a file or cannot be created
+    """
+    if path is None:
+        return None
+    try:
+        Path(path).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ZooError(
+            f"--optimization-log-path {path}: cannot create {exc.filename or path} ({exc.strerror}); "
+            "pass a folder you can write to"
+        ) from None
+    return Path(path)
+
+
 def optimize_command(args: Any, pruner: Any | None = None) -> int:
     """Run ``sb3-mqf optimize`` from parsed arguments (see :func:`sb3_mqf.zoo.cli.build_parser`).
 
@@ -321,6 +365,7 @@ def optimize_command(args: Any, pruner: Any | None = None) -> int:
         seed=seed,
         device=args.device,
         verbose=args.verbose,
+        log_path=_log_path(getattr(args, "optimization_log_path", None)),
     )
     if pruner is None:
         pruner = make_pruner(args.pruner, args.n_startup_trials, args.n_evaluations, search.eval_freq)

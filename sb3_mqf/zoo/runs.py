@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import re
 import sys
+import uuid as _uuid
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -36,29 +37,44 @@ __all__ = [
     "latest_run_of_each_seed",
     "numbered_runs",
     "one_run_per_seed",
+    "run_number",
     "run_status",
     "split_unfinished",
 ]
 
 
+#: the suffix ``train -uuid`` appends to a run folder's name (rl-zoo's ``_<uuid4>``)
+_UUID = r"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}"
+
+
 def _run_pattern(env_id: str) -> re.Pattern[str]:
-    return re.compile(rf"^{re.escape(env_folder_name(env_id))}_(\d+)$")
+    return re.compile(rf"^{re.escape(env_folder_name(env_id))}_(\d+)(?:_({_UUID}))?$")
+
+
+def run_number(run_dir: str | Path) -> tuple[str, str | None]:
+    """A run folder's number and its ``-uuid`` suffix (``None`` without one), from its name."""
+    match = re.match(rf"^.*_(\d+)(?:_({_UUID}))?$", Path(run_dir).name)
+    return (match.group(1), match.group(2)) if match else (Path(run_dir).name.rsplit("_", 1)[-1], None)
 
 
 def numbered_runs(log_folder: str | Path, algo: str, env_id: str) -> list[tuple[int, Path]]:
-    """``(n, folder)`` of every ``<log_folder>/<algo>/<env_id>_<n>``, by ``n`` (``env_id`` as
-    :func:`~sb3_mqf.zoo.run_folder.env_folder_name` writes it)."""
+    """``(n, folder)`` of every ``<log_folder>/<algo>/<env_id>_<n>`` (and ``<env_id>_<n>_<uuid>``, of
+    ``train -uuid``), by ``n`` (``env_id`` as :func:`~sb3_mqf.zoo.run_folder.env_folder_name` writes it)."""
     root = Path(log_folder) / algo
     pattern = _run_pattern(env_id)
     found = ((m, p) for p in (root.iterdir() if root.is_dir() else []) if (m := pattern.match(p.name)))
     return sorted((int(m.group(1)), p) for m, p in found)
 
 
-def allocate_run_dirs(log_folder: str | Path, algo: str, env_id: str, count: int) -> list[Path]:
+def allocate_run_dirs(
+    log_folder: str | Path, algo: str, env_id: str, count: int, uuid: bool = False
+) -> list[Path]:
     """Create ``count`` new run folders ``<log_folder>/<algo>/<env_id>_<n>`` with rl-zoo's numbering.
 
     Folders are created here, in the parent process, with ``exist_ok=False``,
-    so parallel jobs (or two ``train`` commands) never share one.
+    so parallel jobs (or two ``train`` commands) never share one. ``uuid`` (``train -uuid``) appends
+    ``_<uuid4>`` as rl-zoo does, so that launches on machines sharing the folder, whose ``mkdir``
+    may not be atomic, cannot pick the same name; such runs may share a number.
 
     :raises ZooError: when ``log_folder`` is a file or cannot be written
     """
@@ -72,6 +88,8 @@ def allocate_run_dirs(log_folder: str | Path, algo: str, env_id: str, count: int
         while len(runs) < count:
             used = numbered_runs(log_folder, algo, env_id)
             candidate = root / f"{env_folder_name(env_id)}_{used[-1][0] + 1 if used else 1}"
+            if uuid:
+                candidate = candidate.with_name(f"{candidate.name}_{_uuid.uuid4()}")
             try:
                 candidate.mkdir()
             except FileExistsError:
@@ -98,9 +116,14 @@ def find_run(log_folder: str | Path, algo: str, env_id: str, exp_id: int = 0) ->
         raise ZooError(f"no runs of {algo} on {env_id} under {root}")
     if exp_id == 0:
         return runs[-1][1]
-    for number, path in runs:
-        if number == exp_id:
-            return path
+    found = [path for number, path in runs if number == exp_id]
+    if len(found) > 1:  # parallel launches of train -uuid
+        raise ZooError(
+            f"runs {', '.join(p.name for p in found)} under {root} all have number {exp_id}; "
+            "pass the run folder instead of --exp-id"
+        )
+    if found:
+        return found[0]
     names = ", ".join(p.name for _, p in runs)
     raise ZooError(f"no run {env_folder_name(env_id)}_{exp_id} under {root}; runs: {names}")
 

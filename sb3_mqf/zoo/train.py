@@ -29,6 +29,7 @@ from sb3_mqf.zoo.job import INTERRUPTED, TrainJob, run_job, tensorboard_folder
 from sb3_mqf.zoo.run_folder import CHECKPOINT, RunFolder
 from sb3_mqf.zoo.runs import allocate_run_dirs, find_run, latest_run_of_each_seed
 from sb3_mqf.zoo.tracking import tracking_settings
+from sb3_mqf.zoo.trained_agent import check_start, origin
 
 __all__ = [
     "INTERRUPTED",
@@ -115,6 +116,9 @@ def _job(args: Any, command: str, **run: Any) -> TrainJob:
     threads = getattr(args, "num_threads", 1)
     if threads < 0:
         raise ZooError(f"--num-threads must be >= 0 (0: torch's default), got {threads}")
+    # A resumed run keeps its config's --vec-env unless the command names one.
+    vec_env = getattr(args, "vec_env", None) or run.pop("vec_env", None) or "dummy"
+    run.pop("vec_env", None)
     return TrainJob(
         **run,
         n_threads=threads or None,
@@ -125,6 +129,7 @@ def _job(args: Any, command: str, **run: Any) -> TrainJob:
         save_replay_buffer=args.save_replay_buffer,
         command=command,
         callbacks=list(getattr(args, "callbacks", None) or []),
+        vec_env=vec_env,
     )
 
 
@@ -155,8 +160,19 @@ def train(args: Any) -> int:
     )
     check_tensorboard(args.tensorboard_log)
     tracking = tracking_settings(args)
-    check_buildable(args.algo, args.env, hyperparams, args.device)  # before any folder exists
-    run_dirs = allocate_run_dirs(args.log_folder, args.algo, args.env, len(seeds))
+    vec_env = getattr(args, "vec_env", None) or "dummy"
+    check_buildable(args.algo, args.env, hyperparams, args.device, vec_env)  # before any folder exists
+    start = None
+    if getattr(args, "trained_agent", None):
+        start = origin(args.trained_agent, args.algo, args.env)
+        check_start(start, args.algo, args.env, hyperparams, args.device)
+        buffer = (
+            f"its replay buffer {start['replay_buffer']}" if start["replay_buffer"] else "no replay buffer"
+        )
+        print(f"starting from {start['path']} ({start['env_steps']} env steps; {buffer})")
+    run_dirs = allocate_run_dirs(
+        args.log_folder, args.algo, args.env, len(seeds), getattr(args, "uuid", False)
+    )
     jobs = [
         _job(
             args,
@@ -175,6 +191,7 @@ def train(args: Any) -> int:
             tensorboard_log=tensorboard_folder(args.tensorboard_log, run_dir, args.env),
             tracking=tracking,
             label=getattr(args, "label", None),
+            trained_agent=start,
         )
         for seed, run_dir in zip(seeds, run_dirs, strict=True)
     ]
@@ -248,6 +265,8 @@ def resume_run(args: Any, command: str) -> int:
                 keep_checkpoints=config.get("keep_checkpoints"),
                 tensorboard_log=config.get("tensorboard_log"),
                 tracking=tracking_settings(args, config.get("tracking"), run_dir),
+                trained_agent=config.get("trained_agent"),
+                vec_env=config.get("vec_env"),
             )
         )
     return _run_all(jobs, args.n_jobs, resume=True) if jobs else 0
