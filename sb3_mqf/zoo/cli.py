@@ -242,7 +242,7 @@ def _train(args: argparse.Namespace) -> int:
 def _add_plot(sub: Any) -> None:
     p = sub.add_parser(
         "plot",
-        help="learning curves per env: mean over seeds with 95%% bootstrap band, one line per algorithm, "
+        help="learning curves per env: mean over seeds with its 95%% t band, one line per algorithm, "
         "the paper's final values as markers",
     )
     p.add_argument("--env", default=None, help="env id (default: one PNG per env with runs)")
