@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from sb3_mqf.zoo.cli import build_parser, main
-from sb3_mqf.zoo.evaluate import evaluate_episodes, record_episodes, video_path
-from sb3_mqf.zoo.recording import BAND_COLOUR, LiveWindow, caption, draw_caption
+from sb3_mqf.zoo.evaluate import evaluate_episodes, record_episodes
+from sb3_mqf.zoo.recording import BAND_COLOUR, LiveWindow, caption, draw_caption, video_path
 from sb3_mqf.zoo.run_folder import load_config
 
 ENV = "LandmarkCapture-2A2L-v0"

@@ -11,7 +11,7 @@ from typing import Any
 
 from sb3_mqf.zoo.errors import DamagedFileError, ZooError, one_line
 
-__all__ = ["checkpoint_steps", "history", "load_algorithm"]
+__all__ = ["checkpoint_steps", "load_algorithm"]
 
 
 def load_algorithm(cls: type, path: str | Path, advice: str = "", **kwargs: Any) -> Any:
@@ -52,11 +52,3 @@ def checkpoint_steps(path: str | Path) -> int:
         raise
     except Exception as exc:
         raise DamagedFileError(path, one_line(exc)) from None
-
-
-def history(run_dir: str | Path) -> list[tuple[int, Path]]:
-    """The run's ``rl_model_<N>_steps.zip`` files as ``(N, path)`` (:meth:`RunFolder.history
-    <sb3_mqf.zoo.run_folder.RunFolder.history>`)."""
-    from sb3_mqf.zoo.run_folder import RunFolder
-
-    return RunFolder(run_dir).history()

@@ -34,14 +34,15 @@ scenario's metrics of every episode (``episode_metrics``), so any interval can b
 
 After the test episodes, ``--gif``, ``--video`` (an MP4 in ``<run>/videos/``) and ``--render``
 (a live window; off by default, ``--no-render`` being rl-zoo's spelling of that) play one env copy
-once more and show its captioned frames (:mod:`sb3_mqf.zoo.recording`, :func:`record_episodes`).
+once more and show its captioned frames (:func:`record_episodes`, :mod:`sb3_mqf.zoo.recording`).
 """
 
 from __future__ import annotations
 
 import math
-import re
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -49,35 +50,32 @@ import numpy as np
 
 from sb3_mqf.zoo.algos import get_algo
 from sb3_mqf.zoo.build import check_device, make_env
-from sb3_mqf.zoo.checkpoints import history, load_algorithm
+from sb3_mqf.zoo.checkpoints import load_algorithm
 from sb3_mqf.zoo.env_ids import check_run_env
 from sb3_mqf.zoo.errors import ZooError
+from sb3_mqf.zoo.evaluations import collect_episodes, final_evaluation, summarize
 from sb3_mqf.zoo.recording import (
     GifSink,
-    LiveWindow,
     Playback,
     Sink,
-    VideoSink,
-    check_display,
-    check_video,
+    add_recording_arguments,
+    check_recording,
     play,
+    record,
 )
 from sb3_mqf.zoo.run_folder import (
     BEST_MODEL,
     CHECKPOINT,
     FINAL_EVALUATION,
+    RunFolder,
     evaluation_file,
     history_file,
-    load_config,
     model_file,
-    write_final_evaluation,
 )
-from sb3_mqf.zoo.runs import find_run, latest_run_of_each_seed, run_status
-from sb3_mqf.zoo.stats import mean_ci
+from sb3_mqf.zoo.runs import find_run, latest_run_of_each_seed
 
 __all__ = [
     "PROTOCOLS",
-    "VIDEO_FOLDER",
     "FreshCandidates",
     "add_evaluate_parser",
     "choose_model",
@@ -87,8 +85,6 @@ __all__ = [
     "evaluate_run",
     "load_model",
     "record_episodes",
-    "summarize",
-    "video_path",
     "write_gif",
 ]
 
@@ -99,8 +95,6 @@ PROTOCOLS = {
     "stochastic": "--n-envs env copies, the policy's training-time action (rl-zoo's --stochastic): "
     "epsilon at its final value and fresh candidates for the Q-functionals",
 }
-#: The folder of a run that ``--video`` writes to when ``--video-folder`` is not given.
-VIDEO_FOLDER = "videos"
 #: Test episodes when ``-n`` is not given: the default here, and the authors' 10.
 _DEFAULT_EPISODES = {"starts": 100, "authors": 10, "stochastic": 100}
 
@@ -150,12 +144,6 @@ class FreshCandidates:
         return self.model.policy.predict(observation, state, episode_start, deterministic=False)
 
 
-def _has_candidates(model: Any) -> bool:
-    from sb3_mqf.qf.policies import QFunctionalPolicy
-
-    return isinstance(getattr(model, "policy", None), QFunctionalPolicy)
-
-
 def choose_model(
     run_dir: str | Path,
     config: dict[str, Any],
@@ -168,23 +156,21 @@ def choose_model(
 
     :raises ZooError: a history checkpoint or best model the run does not have (listing the steps it has)
     """
-    run_dir = Path(run_dir)
+    folder = RunFolder(run_dir)
     if load_best:
-        if not (run_dir / BEST_MODEL).is_file():
-            raise ZooError(
-                f"{run_dir}: no {BEST_MODEL} (written at each new best evaluation during training)"
-            )
+        if not folder.best_model.is_file():
+            raise ZooError(f"{folder}: no {BEST_MODEL} (written at each new best evaluation during training)")
         return BEST_MODEL
     if load_checkpoint is not None:
         name = history_file(load_checkpoint)
-        if not (run_dir / name).is_file():
-            steps = ", ".join(str(n) for n, _ in history(run_dir))
+        if not (folder.path / name).is_file():
+            steps = ", ".join(str(n) for n, _ in folder.history())
             have = (
                 f"available steps: {steps}"
                 if steps
                 else "it has none (train with --save-freq N --keep-checkpoints K)"
             )
-            raise ZooError(f"{run_dir}: no {name}; {have}")
+            raise ZooError(f"{folder}: no {name}; {have}")
         return name
     return CHECKPOINT if checkpoint else model_file(config["env"])
 
@@ -204,12 +190,39 @@ def load_model(
     if not path.is_file():
         hint = " (the run has not finished; try --checkpoint)" if final else ""
         raise ZooError(f"{run_dir}: no model file {path.name}{hint}")
-    cls = get_algo(config["algo"]).load_class()
-    if final:
-        advice = "evaluate its checkpoint with --checkpoint, or train the run again"
-    else:
-        advice = "resume the run (train --resume) to write a new one"
-    return load_algorithm(cls, path, advice, env=env, device=device)
+    advice = (
+        "evaluate its checkpoint with --checkpoint, or train the run again"
+        if final
+        else "resume the run (train --resume) to write a new one"
+    )
+    return load_algorithm(get_algo(config["algo"]).load_class(), path, advice, env=env, device=device)
+
+
+@contextmanager
+def _playing(
+    run_dir: str | Path,
+    protocol: str,
+    n_envs: int,
+    seed: int,
+    device: str,
+    model: str | None,
+    sample_seed: int | None = None,
+    render_mode: str | None = None,
+) -> Iterator[tuple[Any, Any, bool]]:
+    """``(actor, env, candidates)``: ``n_envs`` env copies of the run (closed on exit), seeded ``seed``
+    after its model ``model`` is loaded onto them, what acts on them under ``protocol`` (:func:`_actor`,
+    torch seeded ``sample_seed``, default ``seed``), and whether that model has candidate sets."""
+    _check_protocol(protocol, n_envs)
+    folder = RunFolder(run_dir)
+    config = folder.load_config()
+    env = make_env(config["algo"], config["env"], config["hyperparams"], n_envs, seed, render_mode)
+    try:
+        loaded = load_model(folder.path, config, env, device=device, model=model)
+        env.seed(seed)  # undo the load's reseeding: the starts are --seed's
+        actor, candidates = _actor(loaded, protocol, seed if sample_seed is None else sample_seed)
+        yield actor, env, candidates
+    finally:
+        env.close()
 
 
 def evaluate_episodes(
@@ -240,59 +253,26 @@ def evaluate_episodes(
         (an actor)
     :raises ZooError: an unknown protocol, or ``authors`` with ``n_envs != 1``
     """
-    from sb3_mqf.zoo.callbacks import collect_episodes
-
-    _check_protocol(protocol, n_envs)
-    run_dir = Path(run_dir)
-    config = load_config(run_dir)
-    fresh = protocol == "authors"
-    env = make_env(config["algo"], config["env"], config["hyperparams"], n_envs, seed)
-    try:
-        loaded = load_model(run_dir, config, env, checkpoint, device, model)
-        env.seed(seed)  # undo the load's reseeding: the starts are --seed's
-        env_seed = seed
-        actor, candidates = _actor(loaded, protocol, seed if sample_seed is None else sample_seed)
+    model = model or (CHECKPOINT if checkpoint else None)
+    with _playing(run_dir, protocol, n_envs, seed, device, model, sample_seed) as (actor, env, candidates):
         episodes = collect_episodes(actor, env, n_episodes, deterministic=protocol != "stochastic")
-    finally:
-        env.close()
-    candidate_set = ("fresh" if fresh or protocol == "stochastic" else "fixed") if candidates else None
-    return episodes, {"candidate_set": candidate_set, "env_seed": env_seed}
+    candidate_set = ("fixed" if protocol == "starts" else "fresh") if candidates else None
+    return episodes, {"candidate_set": candidate_set, "env_seed": seed}
 
 
-def summarize(episodes: dict[str, np.ndarray]) -> dict[str, dict[str, float]]:
-    """``{name: {"mean", "ci95", "std", "n"}}`` of each per-episode array (Student's t interval)."""
-    summary = {}
-    for name, values in episodes.items():
-        mean, half, n = mean_ci(values)
-        summary[name] = {
-            "mean": mean,
-            "ci95": half,
-            "std": float(np.std(values, ddof=1)) if n > 1 else math.nan,
-            "n": n,
-        }
-    return summary
-
-
-def evaluate_run(
-    run_dir: str | Path,
-    n_episodes: int = 100,
-    n_envs: int = 1,
-    seed: int = 0,
-    checkpoint: bool = False,
-    device: str = "auto",
-    model: str | None = None,
-    protocol: str = "starts",
-) -> dict[str, dict[str, float]]:
+def evaluate_run(run_dir: str | Path, n_episodes: int = 100, **options: Any) -> dict[str, dict[str, float]]:
     """Greedy evaluation of a run: ``{name: {"mean", "ci95", "std", "n"}}`` for reward, length and metrics
-    (:func:`evaluate_episodes`, :func:`summarize`)."""
-    episodes, _ = evaluate_episodes(run_dir, n_episodes, n_envs, seed, checkpoint, device, model, protocol)
-    return summarize(episodes)
+    (:func:`evaluate_episodes`, which takes ``options``: ``n_envs``, ``seed``, ``checkpoint``, ``device``,
+    ``model``, ``protocol``; :func:`summarize`)."""
+    return summarize(evaluate_episodes(run_dir, n_episodes, **options)[0])
 
 
 def _actor(loaded: Any, protocol: str, seed: int) -> tuple[Any, bool]:
     """What plays under ``protocol``: the model, or for ``authors`` its greedy action over fresh
     candidates (torch seeded with ``seed``, after the load's seeding); and whether it has candidates."""
-    candidates = _has_candidates(loaded)
+    from sb3_mqf.qf.policies import QFunctionalPolicy
+
+    candidates = isinstance(getattr(loaded, "policy", None), QFunctionalPolicy)
     if protocol == "authors" and candidates:
         import torch
 
@@ -313,21 +293,14 @@ def record_episodes(
     """Play one env copy (seed ``seed``) acting as ``protocol`` does and send its captioned frames
     (``render_mode="rgb_array"``) to ``sinks``: one episode, or ``n_frames`` frames
     (:func:`~sb3_mqf.zoo.recording.play`). The sinks are closed, a failure leaving no half-written file."""
-    complete, env = False, None
+    complete = False
     try:
-        _check_protocol(protocol, 1)
-        run_dir = Path(run_dir)
-        config = load_config(run_dir)
-        env = make_env(config["algo"], config["env"], config["hyperparams"], 1, seed, "rgb_array")
-        loaded = load_model(run_dir, config, env, device=device, model=model_name)
-        env.seed(seed)  # undo the load's reseeding, as evaluate_episodes does
-        actor, _ = _actor(loaded, protocol, seed)
-        played = play(actor, env, sinks, n_frames, deterministic=protocol != "stochastic")
+        playing = _playing(run_dir, protocol, 1, seed, device, model_name, render_mode="rgb_array")
+        with playing as (actor, env, _):
+            played = play(actor, env, sinks, n_frames, deterministic=protocol != "stochastic")
         complete = True
         return played
     finally:
-        if env is not None:
-            env.close()
         for sink in sinks:
             sink.close(complete)
 
@@ -342,77 +315,8 @@ def write_gif(
 ) -> int:
     """Write an animation of one greedy episode, captioned with the step and team reward; returns the
     frame count."""
-    config = load_config(Path(run_dir))
-    name = model_name or (CHECKPOINT if checkpoint else model_file(config["env"]))
+    name = model_name or (CHECKPOINT if checkpoint else None)
     return len(record_episodes(run_dir, [GifSink(path, fps)], seed, name).captions)
-
-
-def video_path(
-    run_dir: Path, config: dict[str, Any], model_name: str, protocol: str, seed: int, folder: str | None
-) -> Path:
-    """``<folder or run/videos>/<algo>_<run>_<model>[_<protocol>]_seed<seed>.mp4``: distinct per run,
-    model and protocol, so ``--all-seeds`` into one ``--video-folder`` overwrites nothing."""
-    model = "final" if model_name == model_file(config["env"]) else Path(model_name).stem
-    parts = [str(config["algo"]), run_dir.name, model] + ([protocol] if protocol != "starts" else [])
-    name = re.sub(r"[^\w.-]+", "-", "_".join(parts))
-    return (Path(folder) if folder else run_dir / VIDEO_FOLDER) / f"{name}_seed{seed}.mp4"
-
-
-def _check_recording(args: Any) -> None:
-    """The options of --gif / --video / --render, checked before any episode is played.
-
-    :raises ZooError: a bad --fps, --video-length or path, no ffmpeg for --video, no display for --render
-    """
-    gif, video, render = args.gif, _wants_video(args), getattr(args, "render", False)
-    length = getattr(args, "video_length", None)
-    if (gif or video or render) and getattr(args, "fps", 20) < 1:
-        raise ZooError(f"--fps must be >= 1, got {args.fps}")
-    if gif and (Path(gif).is_dir() or not Path(gif).parent.is_dir()):
-        raise ZooError(f"--gif {gif}: name a file in an existing folder")
-    if length is not None and not (gif or video or render):
-        raise ZooError(
-            f"--video-length {length} sets how long --video, --gif or --render play: add one of them"
-        )
-    if length is not None and length < 1:
-        raise ZooError(f"--video-length must be >= 1 (frames, one per env step), got {length}")
-    folder = getattr(args, "video_folder", None)
-    if folder and Path(folder).exists() and not Path(folder).is_dir():
-        raise ZooError(f"--video-folder {folder} is a file: name a folder (made if missing)")
-    if video:
-        check_video()
-    if render:
-        check_display()
-
-
-def _wants_video(args: Any) -> bool:
-    return bool(getattr(args, "video", False) or getattr(args, "video_folder", None))
-
-
-def _record(args: Any, run_dir: Path, config: dict[str, Any], model_name: str, protocol: str) -> None:
-    """Play the episode(s) of --gif / --video / --render once, into each of them."""
-    sinks: list[Sink] = []
-    video = None
-    if args.gif:
-        sinks.append(GifSink(args.gif, args.fps))
-    if _wants_video(args):
-        video = video_path(
-            run_dir, config, model_name, protocol, args.seed, getattr(args, "video_folder", None)
-        )
-        sinks.append(VideoSink(video, args.fps))
-    if getattr(args, "render", False):
-        sinks.append(LiveWindow(args.fps, f"{config['algo']} on {config['env']} ({run_dir.name})"))
-    if not sinks:
-        return
-    played = record_episodes(
-        run_dir, sinks, args.seed, model_name, protocol, getattr(args, "video_length", None), args.device
-    )
-    n = len(played.captions)
-    if args.gif:
-        print(f"wrote {args.gif} ({n} frames)")
-    if video is not None:
-        print(f"wrote {video} ({n} frames, {played.size[0]}x{played.size[1]}, {args.fps} fps)")
-    if getattr(args, "render", False):
-        print(f"showed {n} frames in a window")
 
 
 def _fmt(value: float) -> str:
@@ -474,43 +378,7 @@ def add_evaluate_parser(sub: Any) -> None:
         help="rl-zoo's: act as in training (epsilon, fresh candidates) = --protocol stochastic, "
         "written to final_evaluation_stochastic.json",
     )
-    p.add_argument(
-        "--gif", default=None, metavar="PATH", help="also write an animation of one episode (captioned)"
-    )
-    p.add_argument(
-        "--video",
-        action="store_true",
-        help="also write an MP4 (H.264, imageio-ffmpeg) of one episode to --video-folder; each frame "
-        "carries the episode, the env step and the team reward so far",
-    )
-    p.add_argument(
-        "--video-folder",
-        default=None,
-        metavar="DIR",
-        help=f"folder of --video (default: <run>/{VIDEO_FOLDER}/; giving it implies --video)",
-    )
-    p.add_argument(
-        "--video-length",
-        type=int,
-        default=None,
-        metavar="STEPS",
-        help="frames (env steps) that --video, --gif and --render play (default: one episode; "
-        "more plays on into the next episodes)",
-    )
-    p.add_argument(
-        "--render",
-        action="store_true",
-        help="also show the episode live in a window, after the test episodes (the frames of --video); "
-        "off by default, unlike rl-zoo's enjoy, as evaluate plays many episodes, often headless; needs "
-        "a display",
-    )
-    p.add_argument(
-        "--no-render",
-        dest="render",
-        action="store_false",
-        help="rl-zoo's flag; here the default: evaluate plays its test episodes without a window",
-    )
-    p.add_argument("--fps", type=int, default=20, help="frames per second of --gif, --video and --render")
+    add_recording_arguments(p)
     which = p.add_mutually_exclusive_group()
     which.add_argument(
         "--checkpoint",
@@ -557,7 +425,7 @@ def evaluate_command(args: Any) -> int:
         raise ZooError(
             "evaluate needs a run folder, or --algo and --env (with -f and --exp-id or --all-seeds)"
         )
-    _check_recording(args)
+    check_recording(args)
     if args.gif and len(run_dirs) > 1:
         raise ZooError("--gif writes one file: evaluate one run (--exp-id), not --all-seeds")
     return max(_evaluate_run_dir(args, run_dir) for run_dir in run_dirs)
@@ -577,7 +445,8 @@ def _evaluate_run_dir(args: Any, run_dir: Path) -> int:
     # Acting on a few env copies is a batch of a few rows: extra threads only add synchronisation
     # (5x slower on a loaded 2-core machine).
     torch.set_num_threads(1)
-    config = load_config(run_dir)
+    folder = RunFolder(run_dir)
+    config = folder.load_config()
     check_run_env(str(config.get("env", "")), run_dir, getattr(args, "trust_env", False))
     load_checkpoint, load_best = getattr(args, "load_checkpoint", None), getattr(args, "load_best", False)
     model_name = choose_model(run_dir, config, args.checkpoint, load_checkpoint, load_best)
@@ -589,45 +458,41 @@ def _evaluate_run_dir(args: Any, run_dir: Path) -> int:
     print(
         f"{config.get('label', config['algo'])} on {config['env']} (seed {config['seed']}, {run_dir}, {model_name}):"
     )
-    if protocol == "starts":
-        print(f"{n_episodes} greedy episodes, mean +- 95% CI (Student's t over episodes)")
-    elif protocol == "stochastic":
-        print(
-            f"{n_episodes} episodes acting as in training (protocol stochastic), mean +- 95% CI "
-            "(Student's t over episodes)"
-        )
-    else:
-        how = "fresh candidate actions at every step" if candidate_set == "fresh" else "its actor"
-        print(
-            f"{n_episodes} greedy episodes on one env copy (seed {args.seed}, {how}; protocol {protocol}), "
-            "mean +- 95% CI (Student's t over episodes)"
-        )
+    how = "fresh candidate actions at every step" if candidate_set == "fresh" else "its actor"
+    played_as = {
+        "starts": "greedy episodes",
+        "stochastic": "episodes acting as in training (protocol stochastic)",
+        "authors": f"greedy episodes on one env copy (seed {args.seed}, {how}; protocol {protocol})",
+    }[protocol]
+    print(f"{n_episodes} {played_as}, mean +- 95% CI (Student's t over episodes)")
     width = max(len(name) for name in summary)
     for name, s in summary.items():
         label = "team reward" if name == "reward" else name
         print(f"  {label:<{max(width, 11)}}  {_fmt(s['mean'])} +- {_fmt(s['ci95'])}")
     if not args.no_save:
-        out = {
-            "n_episodes": n_episodes,
-            "seed": args.seed,
-            "checkpoint": args.checkpoint,
-            "model": model_name,
-            "protocol": protocol,
-            "n_envs": args.n_envs,
-            "env_seed": played["env_seed"],
-            "candidate_set": candidate_set,
-            "metrics": summary,
-            "episode_returns": [float(r) for r in episodes["reward"]],
-            "episode_metrics": {
-                name: [float(v) for v in values] for name, values in episodes.items() if name != "reward"
-            },
-        }
+        out = final_evaluation(
+            episodes,
+            summary,
+            n_episodes=n_episodes,
+            seed=args.seed,
+            checkpoint=args.checkpoint,
+            model=model_name,
+            protocol=protocol,
+            n_envs=args.n_envs,
+            env_seed=played["env_seed"],
+            candidate_set=candidate_set,
+        )
         name = evaluation_file(model_name, config["env"], protocol)
-        write_final_evaluation(run_dir, out, name)
+        folder.write_final_evaluation(out, name)
         if protocol != "starts":
             print(f"wrote {run_dir / name} (report reads {FINAL_EVALUATION} only)")
-    _record(args, run_dir, config, model_name, protocol)
-    status = run_status(run_dir, config)
+
+    def play_into(sinks: list[Sink]) -> Playback:
+        length = getattr(args, "video_length", None)
+        return record_episodes(run_dir, sinks, args.seed, model_name, protocol, length, args.device)
+
+    record(args, run_dir, config, model_name, protocol, play_into)
+    status = folder.status(config)
     if status != "complete":
         print(f"note: {run_dir} is unfinished ({status}); report and plot leave it out", file=sys.stderr)
     return 0

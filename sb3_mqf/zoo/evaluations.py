@@ -6,13 +6,15 @@ evaluations (:class:`~sb3_mqf.zoo.callbacks.GreedyEvalCallback`), ``evaluate``,
 ``optimize`` and the random-policy baseline all play through it. The rest is
 the format of a run's ``evaluations.npz`` / ``evaluations.csv`` and of its
 ``final_evaluation.json``; :class:`~sb3_mqf.zoo.run_folder.RunFolder` says
-where they lie.
+where they lie. :func:`final_evaluation` builds the last one's record from the episodes
+(:func:`summarize`: their means and 95% intervals).
 """
 
 from __future__ import annotations
 
 import csv
 import json
+import math
 import re
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -24,15 +26,18 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_mqf.common.utils import indices_per_copy
 from sb3_mqf.zoo.errors import DamagedFileError, ZooError, one_line
+from sb3_mqf.zoo.stats import mean_ci
 
 __all__ = [
     "EPISODE_KEYS",
     "collect_episodes",
     "file_writers",
+    "final_evaluation",
     "final_evaluation_text",
     "parse_final_evaluation",
     "read_npz",
     "read_npz_curve",
+    "summarize",
 ]
 
 #: Keys of SB3's ``info["episode"]`` that are not scenario metrics.
@@ -198,6 +203,36 @@ def _metric_names(files: Sequence[str]) -> list[str]:
 #: A JSON list of numbers as ``indent`` spreads it, one number a line (10 000 episode returns).
 _NUMBER = r"(?:-?(?:\d+(?:\.\d*)?(?:[eE][-+]?\d+)?|Infinity)|NaN)"
 _NUMBER_LIST = re.compile(rf"\[\s*({_NUMBER}(?:,\s*{_NUMBER})*)\s*\]")
+
+
+def summarize(episodes: dict[str, np.ndarray]) -> dict[str, dict[str, float]]:
+    """``{name: {"mean", "ci95", "std", "n"}}`` of each per-episode array (Student's t interval), the
+    ``metrics`` of ``final_evaluation.json``."""
+    summary = {}
+    for name, values in episodes.items():
+        mean, half, n = mean_ci(values)
+        summary[name] = {
+            "mean": mean,
+            "ci95": half,
+            "std": float(np.std(values, ddof=1)) if n > 1 else math.nan,
+            "n": n,
+        }
+    return summary
+
+
+def final_evaluation(
+    episodes: dict[str, np.ndarray], summary: dict[str, dict[str, float]], **fields: Any
+) -> dict[str, Any]:
+    """``evaluate``'s result: ``fields`` (how the episodes were played), their ``metrics`` (``summary``,
+    of :func:`summarize`), and each episode's team return and metrics, so any interval can be recomputed."""
+    return {
+        **fields,
+        "metrics": summary,
+        "episode_returns": [float(r) for r in episodes["reward"]],
+        "episode_metrics": {
+            name: [float(v) for v in values] for name, values in episodes.items() if name != "reward"
+        },
+    }
 
 
 def final_evaluation_text(result: dict[str, Any]) -> str:

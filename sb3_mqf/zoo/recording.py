@@ -7,13 +7,18 @@ names the episode, the env step within it and the team reward so far
 (imageio), an H.264 MP4 (imageio's ffmpeg plugin, ``imageio-ffmpeg``) or a
 pygame window. The window shows the same rgb frames rather than the env's own
 ``render_mode="human"``, so every env that draws frames can be watched, with
-the caption, whether or not it has a human mode.
+the caption, whether or not it has a human mode. The flags of ``evaluate`` that ask for
+them (:func:`add_recording_arguments`) are checked before any episode is played
+(:func:`check_recording`); :func:`record` turns them into sinks (the MP4 named by
+:func:`video_path`), has them played into and says what each one got.
 """
 
 from __future__ import annotations
 
 import os
+import re
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -21,22 +26,31 @@ from typing import Any, Protocol
 import numpy as np
 
 from sb3_mqf.zoo.errors import ZooError
+from sb3_mqf.zoo.run_folder import model_file
 
 __all__ = [
     "BAND_COLOUR",
+    "VIDEO_FOLDER",
     "GifSink",
     "LiveWindow",
     "Playback",
+    "Sink",
     "VideoSink",
+    "add_recording_arguments",
     "caption",
     "check_display",
+    "check_recording",
     "check_video",
     "draw_caption",
     "play",
+    "record",
+    "video_path",
 ]
 
 #: The caption band's background: grey, to stand apart from the scenarios' white scenes.
 BAND_COLOUR = (225, 225, 225)
+#: The folder of a run that ``--video`` writes to when ``--video-folder`` is not given.
+VIDEO_FOLDER = "videos"
 #: SDL video drivers that show nothing: accepted only when SDL_VIDEODRIVER names them.
 _HEADLESS_DRIVERS = ("offscreen", "dummy")
 
@@ -258,3 +272,119 @@ def play(
             if n_frames is None:
                 return out
             episode, step, total = episode + 1, 0, 0.0
+
+
+def video_path(
+    run_dir: Path, config: dict[str, Any], model_name: str, protocol: str, seed: int, folder: str | None
+) -> Path:
+    """``<folder or run/videos>/<algo>_<run>_<model>[_<protocol>]_seed<seed>.mp4``: distinct per run,
+    model and protocol, so ``--all-seeds`` into one ``--video-folder`` overwrites nothing."""
+    model = "final" if model_name == model_file(config["env"]) else Path(model_name).stem
+    parts = [str(config["algo"]), run_dir.name, model] + ([protocol] if protocol != "starts" else [])
+    name = re.sub(r"[^\w.-]+", "-", "_".join(parts))
+    return (Path(folder) if folder else run_dir / VIDEO_FOLDER) / f"{name}_seed{seed}.mp4"
+
+
+def add_recording_arguments(p: Any) -> None:
+    """Add ``--gif``, ``--video``, ``--video-folder``, ``--video-length``, ``--render`` / ``--no-render``
+    and ``--fps`` to the argparse parser ``p`` (``evaluate``'s)."""
+    p.add_argument(
+        "--gif", default=None, metavar="PATH", help="also write an animation of one episode (captioned)"
+    )
+    p.add_argument(
+        "--video",
+        action="store_true",
+        help="also write an MP4 (H.264, imageio-ffmpeg) of one episode to --video-folder; each frame "
+        "carries the episode, the env step and the team reward so far",
+    )
+    p.add_argument(
+        "--video-folder",
+        default=None,
+        metavar="DIR",
+        help=f"folder of --video (default: <run>/{VIDEO_FOLDER}/; giving it implies --video)",
+    )
+    p.add_argument(
+        "--video-length",
+        type=int,
+        default=None,
+        metavar="STEPS",
+        help="frames (env steps) that --video, --gif and --render play (default: one episode; "
+        "more plays on into the next episodes)",
+    )
+    p.add_argument(
+        "--render",
+        action="store_true",
+        help="also show the episode live in a window, after the test episodes (the frames of --video); "
+        "off by default, unlike rl-zoo's enjoy, as evaluate plays many episodes, often headless; needs "
+        "a display",
+    )
+    p.add_argument(
+        "--no-render",
+        dest="render",
+        action="store_false",
+        help="rl-zoo's flag; here the default: evaluate plays its test episodes without a window",
+    )
+    p.add_argument("--fps", type=int, default=20, help="frames per second of --gif, --video and --render")
+
+
+def _wants_video(args: Any) -> bool:
+    return bool(getattr(args, "video", False) or getattr(args, "video_folder", None))
+
+
+def check_recording(args: Any) -> None:
+    """The options of --gif / --video / --render, checked before any episode is played.
+
+    :raises ZooError: a bad --fps, --video-length or path, no ffmpeg for --video, no display for --render
+    """
+    gif, video, render = args.gif, _wants_video(args), getattr(args, "render", False)
+    length = getattr(args, "video_length", None)
+    if (gif or video or render) and getattr(args, "fps", 20) < 1:
+        raise ZooError(f"--fps must be >= 1, got {args.fps}")
+    if gif and (Path(gif).is_dir() or not Path(gif).parent.is_dir()):
+        raise ZooError(f"--gif {gif}: name a file in an existing folder")
+    if length is not None and not (gif or video or render):
+        raise ZooError(
+            f"--video-length {length} sets how long --video, --gif or --render play: add one of them"
+        )
+    if length is not None and length < 1:
+        raise ZooError(f"--video-length must be >= 1 (frames, one per env step), got {length}")
+    folder = getattr(args, "video_folder", None)
+    if folder and Path(folder).exists() and not Path(folder).is_dir():
+        raise ZooError(f"--video-folder {folder} is a file: name a folder (made if missing)")
+    if video:
+        check_video()
+    if render:
+        check_display()
+
+
+def record(
+    args: Any,
+    run_dir: Path,
+    config: dict[str, Any],
+    model_name: str,
+    protocol: str,
+    play_into: Callable[[list[Sink]], Playback],
+) -> None:
+    """Play the episode(s) of --gif / --video / --render once, into each of them (``play_into(sinks)``,
+    which closes the sinks), and say in one line per sink what it got; nothing without those flags."""
+    sinks: list[Sink] = []
+    video = None
+    if args.gif:
+        sinks.append(GifSink(args.gif, args.fps))
+    if _wants_video(args):
+        video = video_path(
+            run_dir, config, model_name, protocol, args.seed, getattr(args, "video_folder", None)
+        )
+        sinks.append(VideoSink(video, args.fps))
+    if getattr(args, "render", False):
+        sinks.append(LiveWindow(args.fps, f"{config['algo']} on {config['env']} ({run_dir.name})"))
+    if not sinks:
+        return
+    played = play_into(sinks)
+    n = len(played.captions)
+    if args.gif:
+        print(f"wrote {args.gif} ({n} frames)")
+    if video is not None:
+        print(f"wrote {video} ({n} frames, {played.size[0]}x{played.size[1]}, {args.fps} fps)")
+    if getattr(args, "render", False):
+        print(f"showed {n} frames in a window")

@@ -71,7 +71,6 @@ __all__ = [
     "model_file",
     "monitor_file",
     "temporary_path",
-    "write_final_evaluation",
 ]
 
 CONFIG = "config.yml"
@@ -166,11 +165,6 @@ def temporary_path(path: Path) -> Path:
 def load_config(run_dir: str | Path) -> dict[str, Any]:
     """The ``config.yml`` of a run folder (:meth:`RunFolder.load_config`)."""
     return RunFolder(run_dir).load_config()
-
-
-def write_final_evaluation(run_dir: str | Path, result: dict[str, Any], name: str = FINAL_EVALUATION) -> None:
-    """Write a run's ``final_evaluation.json`` or its file ``name`` (:meth:`RunFolder.write_final_evaluation`)."""
-    RunFolder(run_dir).write_final_evaluation(result, name)
 
 
 class RunFolder:
