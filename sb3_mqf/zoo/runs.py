@@ -38,7 +38,6 @@ __all__ = [
     "numbered_runs",
     "one_run_per_seed",
     "run_number",
-    "run_status",
     "split_unfinished",
 ]
 
@@ -190,7 +189,7 @@ class Run:
 
     @cached_property
     def status(self) -> str:
-        """``complete``, or why the run is not (see :func:`run_status`)."""
+        """``complete``, or why the run is not (:meth:`RunFolder.status <sb3_mqf.zoo.run_folder.RunFolder.status>`)."""
         return self.folder.status(self.config)
 
     @property
@@ -236,12 +235,6 @@ class Run:
         except ZooError:
             return None
         return float(values[-1]) if len(values) else None
-
-
-def run_status(run_dir: str | Path, config: dict[str, Any]) -> str:
-    """``"complete"``, or a few words on why the run is not (:meth:`RunFolder.status
-    <sb3_mqf.zoo.run_folder.RunFolder.status>`)."""
-    return RunFolder(run_dir).status(config)
 
 
 def split_unfinished(runs: Sequence[Run], include: bool, command: str) -> list[Run]:
