@@ -338,3 +338,52 @@ def test_an_env_module_of_the_users_reaches_workers_that_cannot_import_it(tmp_pa
         assert main([*argv, *options, "--hyperparams", *hyperparams]) == 0
     out = capsys.readouterr().out
     assert f"done: iqf on {env}, seed 0" in out and "Final greedy evaluation" in out
+
+
+def test_a_run_whose_env_raises_is_named_with_its_message_and_kept_as_failed(tmp_path, capsys):
+    """An env of the user's that raises at step 40 of a 60-step run, through a sweep's own local Ray:
+    the task's line names algo, env, seed and the exception's message; the run folder keeps
+    ``status: failed``, the message and the traceback; the summary does not advise a rerun, and a
+    relaunch keeps the record without training it again."""
+    source = tmp_path / "src"
+    source.mkdir()
+    (source / "crash_spread.py").write_text(
+        "from mpe2 import simple_spread_v3\n"
+        "from pettingzoo.utils.wrappers import BaseParallelWrapper\n\n\n"
+        "class CrashAt(BaseParallelWrapper):\n"
+        "    def __init__(self, env, at):\n"
+        "        super().__init__(env)\n"
+        "        self.at, self.steps = at, 0\n\n"
+        "    def step(self, actions):\n"
+        "        self.steps += 1\n"
+        "        if self.steps == self.at:\n"
+        "            raise ValueError(f'the simulator diverged at step {self.steps}')\n"
+        "        return super().step(actions)\n\n\n"
+        "def parallel_env():\n"
+        "    return CrashAt(simple_spread_v3.parallel_env(N=2, continuous_actions=True, max_cycles=10), 40)\n"
+    )
+    env, logs = "crash_spread:parallel_env", tmp_path / "logs"
+    argv = ["sweep", "--algos", "iqf", "--envs", env, "--seeds", "0", "-n", "60", "-f", str(logs)]
+    options = ["--num-cpus", "1", "--eval-freq", "0", "--eval-episodes", "1"]
+    hyperparams = [
+        "learning_starts:20",
+        "batch_size:8",
+        "policy_kwargs:dict(net_arch=[8],n_action_samples=8)",
+    ]
+    message = "ValueError: the simulator diverged at step 40"
+    with pytest.MonkeyPatch.context() as mp:
+        mp.syspath_prepend(str(source))
+        assert main([*argv, *options, "--hyperparams", *hyperparams]) == 1
+        captured = capsys.readouterr()
+        (run,) = (logs / "iqf").iterdir()
+        assert f"failed: iqf on {env}, seed 0: {run}: " in captured.out and message in captured.out
+        assert "run the same command again" not in captured.err
+        assert f"{run} failed (status failed" in captured.err
+        config = yaml.safe_load((run / "config.yml").read_text())
+        assert config["status"] == "failed" and config["failed_by"] == message
+        assert "diverged" in (run / "traceback.txt").read_text()
+        before = _mtimes(logs)
+        assert main([*argv, *options, "--hyperparams", *hyperparams]) == 1
+        out = capsys.readouterr().out
+        assert f"failed: iqf on {env}, seed 0: {run}: {message} (kept, not run again)" in out
+        assert _mtimes(logs) == before
