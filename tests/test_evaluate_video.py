@@ -13,6 +13,7 @@ from pathlib import Path
 import imageio
 import numpy as np
 import pytest
+from test_faults import _fails
 
 from sb3_mqf.zoo.cli import build_parser, main
 from sb3_mqf.zoo.evaluate import evaluate_episodes, record_episodes
@@ -63,18 +64,6 @@ def run(trained, tmp_path, monkeypatch) -> Path:
     shutil.copytree(trained, copy)
     monkeypatch.chdir(tmp_path)
     return copy
-
-
-def _fails(argv: list[str], capsys: pytest.CaptureFixture[str], *fragments: str) -> str:
-    capsys.readouterr()
-    with pytest.raises(SystemExit) as exc:
-        main(argv)
-    assert exc.value.code == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
-    for fragment in fragments:
-        assert fragment in err, err
-    return err
 
 
 def _read_video(path: Path) -> list[np.ndarray]:
