@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import functools
 import inspect
 import sys
 from collections.abc import Sequence
@@ -179,9 +180,15 @@ def setting(hyperparams: dict[str, Any], factor: Factor) -> Any:
     return _default(cls.policy_aliases[str(hyperparams.get("policy", "MlpQFunctional"))], factor.key)
 
 
+@functools.cache
+def _ends() -> tuple[dict[str, Any], dict[str, Any]]:
+    """A's and P's hyperparameters, read once (every run's levels are told against them)."""
+    return prepare(A_ALGO, ENV)[0], prepare(P_ALGO, ENV)[0]
+
+
 def levels_of(hyperparams: dict[str, Any], factor_list: Sequence[Factor]) -> list[int] | None:
     """+1 / -1 per factor (A's / P's setting), or ``None`` when a setting is neither."""
-    a_hp, p_hp = prepare(A_ALGO, ENV)[0], prepare(P_ALGO, ENV)[0]
+    a_hp, p_hp = _ends()
     levels = []
     for factor in factor_list:
         value, a_value, p_value = (setting(hp, factor) for hp in (hyperparams, a_hp, p_hp))
