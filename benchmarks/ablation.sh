@@ -2,19 +2,19 @@
 # The ablation (benchmarks/ablation_arms.txt) on one scenario: each arm for BUDGET env steps, seeds
 # 0..SEEDS-1 interleaved across arms (seed 0 of each, then seed 1, ...), JOBS (default 2) cells at a
 # time under nice, one thread each. Cells are benchmarks/reproduce_cell.sh with the arm's ARM, LABEL
-# and HYPERPARAMS; those already in $OUT (default docs/ablation) are skipped, stopped ones resumed.
+# and HYPERPARAMS; those already in $OUT (default results/ablation) are skipped, stopped ones resumed.
 #
 #   benchmarks/ablation.sh ENV_ID BUDGET SEEDS [ARM ...]          e.g. ... LandmarkCapture-5A5L-v0 50000 3 a_mse p_huber
 #   benchmarks/ablation.sh --list ENV_ID BUDGET SEEDS [ARM ...]   the cells left, without running them
 #   benchmarks/ablation.sh --cell ENV_ID BUDGET ARM SEED          one cell
 #
 # Arms A, P, IQF and IQF-authors are the presets themselves: run them here, or pass their folders
-# (docs/reproduction, docs/authors_settings) to the report. Then
-#   sb3-mqf report -f docs/ablation [docs/reproduction ...] --env ENV_ID --against MQF-authors MQF
-#   sb3-mqf plot -f docs/ablation [docs/reproduction ...] --env ENV_ID
+# (results/reproduction, results/authors_settings) to the report. Then
+#   sb3-mqf report -f results/ablation [results/reproduction ...] --env ENV_ID --against MQF-authors MQF
+#   sb3-mqf plot -f results/ablation [results/reproduction ...] --env ENV_ID
 set -euo pipefail
 cd "$(dirname "$0")/.."
-export OUT=${OUT:-docs/ablation} LOGS=${LOGS:-logs/ablation}
+export OUT=${OUT:-results/ablation} LOGS=${LOGS:-logs/ablation}
 arm_line() {  # the fields of ARM's line: algo, label, hyperparams
   awk -F'|' -v arm="$1" '!/^#/ { name = $1; gsub(/^ +| +$/, "", name); if (name == arm) { print; found = 1 } }
     END { if (!found) exit 1 }' benchmarks/ablation_arms.txt

@@ -10,7 +10,7 @@ Run (the full benchmark, ~9 runs)::
 
     nice -n 10 .venv/bin/python benchmarks/bench_pendulum.py --steps 20000 --seeds 0 1 2
 
-Results go to ``docs/results/bench_pendulum.json`` (rewritten after every run, so a
+Results go to ``results/benchmarks/bench_pendulum.json`` (rewritten after every run, so a
 partial run keeps what it finished) and a Markdown table is printed at the end.
 """
 
@@ -188,7 +188,7 @@ def main() -> None:
     parser.add_argument("--batch-size", type=int, default=256)
     parser.add_argument("--eval-every", type=int, default=5_000, help="0: evaluate only at the end")
     parser.add_argument("--eval-episodes", type=int, default=10)
-    parser.add_argument("--out", type=Path, default=Path("docs/results/bench_pendulum.json"))
+    parser.add_argument("--out", type=Path, default=Path("results/benchmarks/bench_pendulum.json"))
     parser.add_argument("--table-only", action="store_true", help="print the table of an existing --out JSON")
     args = parser.parse_args()
     if args.table_only:

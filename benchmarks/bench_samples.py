@@ -11,7 +11,7 @@ Run::
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_samples.py --repeats 31 --steps 5 --calls 100
 
-Results go to ``docs/results/bench_samples.json`` (``--output``) and a Markdown table is printed.
+Results go to ``results/benchmarks/bench_samples.json`` (``--output``) and a Markdown table is printed.
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ joint basis has C(2 + 2N, 2N) terms. The replay buffer is filled with random ste
 a synthetic one-step game, then ``train`` is timed (median over repeats).
 
 Run: ``nice -n 10 .venv/bin/python benchmarks/bench_scaling.py`` (writes
-``docs/results/bench_scaling.json`` and ``docs/img/scaling.png``).
+``results/benchmarks/bench_scaling.json`` and ``docs/img/scaling.png``).
 """
 
 from __future__ import annotations
@@ -97,7 +97,7 @@ def main() -> None:
     parser.add_argument("--agents", type=int, nargs="+", default=[2, 4, 8, 16])
     parser.add_argument("--steps", type=int, default=10)
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--out", default="docs/results/bench_scaling.json")
+    parser.add_argument("--out", default="results/benchmarks/bench_scaling.json")
     parser.add_argument("--png", default="docs/img/scaling.png")
     parser.add_argument("--plot-only", action="store_true", help="redraw the PNG from --out")
     args = parser.parse_args()

@@ -17,7 +17,7 @@ Run::
 
     nice -n 10 .venv/bin/python benchmarks/bench_throughput.py --warmup 2000 --steps 3000 --repeats 3
 
-Results go to ``docs/results/bench_throughput.json`` (rewritten after every run)
+Results go to ``results/benchmarks/bench_throughput.json`` (rewritten after every run)
 and a Markdown table is printed at the end.
 """
 

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The reproduction campaign: every cell of benchmarks/reproduction_plan.txt in the given tiers,
 # JOBS (default 2) at a time, one thread each, under nice; cells already collected in
-# $OUT (default docs/reproduction) are skipped, stopped ones resumed.
+# $OUT (default results/reproduction) are skipped, stopped ones resumed.
 #
 #   benchmarks/campaign.sh TIER... [--only ENV_ID]    e.g. benchmarks/campaign.sh 1 --only LandmarkCapture-2A2L-v0
 #   benchmarks/campaign.sh --list TIER...              the cells left, without running them
@@ -14,8 +14,8 @@
 # Within a plan line the seeds are interleaved across methods (seed 0 of each, then seed 1,
 # ...), so a campaign stopped early has balanced seeds. Each cell is
 # benchmarks/reproduce_cell.sh (COMMIT=1 commits its results as it finishes). Then
-#   sb3-mqf report -f docs/reproduction --paper --statistics --per-seed -o docs/reproduction/report.md
-#   sb3-mqf plot -f docs/reproduction -o docs/reproduction/figures [--metric success]
+#   sb3-mqf report -f results/reproduction --paper --statistics --per-seed -o results/reproduction/report.md
+#   sb3-mqf plot -f results/reproduction -o results/reproduction/figures [--metric success]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 list=0 only=
@@ -36,7 +36,7 @@ cells() {
     [ -z "$only" ] || [ "$env" = "$only" ] || continue
     for ((seed = 0; seed < seeds; seed++)); do
       for algo in $algos; do
-        [ -f "${OUT:-docs/reproduction}/$(benchmarks/scenario_dir.sh "$env")/$algo/seed$seed/final_evaluation.json" ] ||
+        [ -f "${OUT:-results/reproduction}/$(benchmarks/scenario_dir.sh "$env")/$algo/seed$seed/final_evaluation.json" ] ||
           echo "$env $algo $seed $budget"
       done
     done

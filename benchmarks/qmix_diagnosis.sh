@@ -6,7 +6,7 @@
 # concatenated observations (normalize_state:False) and pymarl's QMIX recipe
 # (mqf_qmix_pymarl), and MQF-QMIX with softmax mixing weights that bound its gain
 # (qmix_softmax, mixer_kwargs weights='softmax') on 2A2L, plus one seed each of VDN and QMIX on 2A1W, in the order listed
-# at the bottom (the first ten were run for docs/results/qmix_diagnosis.md).
+# at the bottom (the first ten were run for results/qmix/diagnosis.md).
 #
 # Every run logs SB3's train/q_mean (the mean predicted Q_tot of the training batches) to
 # <folder>/train_logs/<job>.log, evaluates greedily every 2 000 steps on 10 episodes (2A1W:
@@ -26,7 +26,7 @@
 # 10 minutes on one core. OMP_NUM_THREADS=1 and nice are set here.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-export OUT=${OUT:-docs/results_qmix}
+export OUT=${OUT:-results/qmix}
 export PY=${PY:-.venv/bin/python} SB3MQF=${SB3MQF:-.venv/bin/sb3-mqf}
 export N_2A2L=${N_2A2L:-20000} N_2A1W=${N_2A1W:-20000}
 JOBS=${JOBS:-2}
@@ -37,7 +37,7 @@ one() {  # <scenario>:<variant>:<seed>
   IFS=: read -r scen variant seed <<< "$1"
   case $scen in
     2a2l) env=LandmarkCapture-2A2L-v0 n=$N_2A2L freq=2000 episodes=10 final=50
-          # epsilon 1 -> 0.05 over the first 5 000 steps (see docs/results/qmix_diagnosis.md)
+          # epsilon 1 -> 0.05 over the first 5 000 steps (see results/qmix/diagnosis.md)
           common=(learning_starts:1000 exploration_fraction:$(awk "BEGIN{print 5000/$N_2A2L}")) ;;
     2a1w) env=MultiWalkerLegs-2A1W-v0 n=$N_2A1W freq=10000 episodes=5 final=10 common=(learning_starts:1000) ;;
   esac

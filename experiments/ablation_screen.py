@@ -18,8 +18,8 @@ all enter one least-squares model (statsmodels' OLS) of the final greedy value o
 gives the t intervals.
 
     python experiments/ablation_screen.py design                 # the screen's arm lines (s01-s11)
-    python experiments/ablation_screen.py effects -f docs/ablation docs/authors_settings \\
-        docs/reproduction --env LandmarkCapture-5A5L-v0 [--metric success] [-o table.md]
+    python experiments/ablation_screen.py effects -f results/ablation results/authors_settings \\
+        results/reproduction --env LandmarkCapture-5A5L-v0 [--metric success] [-o table.md]
 """
 
 from __future__ import annotations

@@ -73,9 +73,9 @@ def test_effects_from_committed_runs(tmp_path, capsys):
     factors confounded (exit 2, one line); with the loss as the only factor the fit is P against
     p_huber."""
     for source, name in (
-        ("docs/reproduction/5a5l/mqf", "p"),
-        ("docs/authors_settings/5a5l/mqf_authors", "a"),
-        ("docs/ablation/5a5l/p_huber", "p_huber"),
+        ("results/reproduction/5a5l/mqf", "p"),
+        ("results/authors_settings/5a5l/mqf_authors", "a"),
+        ("results/ablation/5a5l/p_huber", "p_huber"),
     ):
         shutil.copytree(ROOT / source, tmp_path / name)
     assert screen.main(["effects", "-f", str(tmp_path), "--env", ENV]) == 2

@@ -147,9 +147,9 @@ def test_unfinished_runs_are_left_out_of_report_and_plot(run, capsys):
 
 def test_committed_results_count_as_complete(capsys):
     """The committed study predates the status field; every run of it reached its budget."""
-    assert main(["report", "-f", str(ROOT / "docs/results"), "--paper"]) == 0
+    assert main(["report", "-f", str(ROOT / "results/reduced_budget"), "--paper"]) == 0
     out, err = capsys.readouterr()
-    assert err == "" and out == (ROOT / "docs/results/report.md").read_text()
+    assert err == "" and out == (ROOT / "results/reduced_budget/report.md").read_text()
 
 
 # -- 2. damaged files ------------------------------------------------------------------

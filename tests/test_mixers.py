@@ -61,7 +61,7 @@ def test_qmix_is_monotonic(d, weights):
 @settings(max_examples=40, deadline=None)
 @given(dims)
 def test_softmax_weights_bound_the_total_gain_by_n_agents(d):
-    """The gain that drives QMIX's overestimation (docs/results/qmix_diagnosis.md) stays at most
+    """The gain that drives QMIX's overestimation (results/qmix/diagnosis.md) stays at most
     VDN's, on states of any scale, while abs weights exceed it there."""
     th.manual_seed(d["seed"])
     qs, states = random_inputs(d["n_agents"], d["state_dim"], d["batch"], d["seed"] + 1)

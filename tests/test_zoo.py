@@ -335,7 +335,7 @@ def test_cli_end_to_end(tmp_path, monkeypatch, capsys):
     assert main(["report", "--statistics"]) == 0  # measured once, then read from the folder
     assert "measuring" not in capsys.readouterr().err
 
-    # The committed study's layout, one level deeper (docs/results/<scenario>/<algo>/<run>/), reads the same.
+    # The committed study's layout, one level deeper (results/reduced_budget/<scenario>/<algo>/<run>/), reads the same.
     shutil.copytree("logs", "results/2a2l")
     assert main(["report", "-f", "results", "--paper"]) == 0
     assert row in capsys.readouterr().out.splitlines()
