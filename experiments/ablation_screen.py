@@ -1,7 +1,7 @@
 """A screening design for the ablation between the authors' MQF (A, ``mqf_authors``) and the paper's
 text (P, ``mqf``), and the main effect of each setting fitted over every run of the study.
 
-Why a design: A and P differ in 11 settings (the ``a_*`` arms of ``benchmarks/ablation_arms.txt``,
+Why a design: A and P differ in 11 settings (the ``a_*`` arms of ``experiments/studies/ablation.yml``,
 each A with one setting set back to P's). One arm at a time, 3 seeds each, is 36 cells of 75-100
 minutes on 5A5L; the 12 rows of a Plackett-Burman design (``pydoe.pbdesign``) set every setting at
 A's level in 6 rows and at P's in 6, so each main effect is the difference of two means of 6 runs:
@@ -28,6 +28,7 @@ import argparse
 import ast
 import functools
 import inspect
+import json
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -45,8 +46,11 @@ from sb3_mqf.zoo.hyperparams import parse_overrides
 from sb3_mqf.zoo.runs import Run, find_runs
 from sb3_mqf.zoo.safe_eval import safe_eval
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from campaign import load_study  # noqa: E402  (experiments/ is not a package)
+
 ROOT = Path(__file__).resolve().parents[1]
-ARMS_FILE = ROOT / "benchmarks" / "ablation_arms.txt"
+STUDY = ROOT / "experiments" / "studies" / "ablation.yml"
 #: The ends of the study and the env whose entries define their settings (the same on every landmark
 #: scenario but for budgets).
 A_ALGO, P_ALGO, ENV = "mqf_authors", "mqf", "LandmarkCapture-5A5L-v0"
@@ -70,20 +74,16 @@ class Factor:
     in_policy: bool
 
 
-def _arm_lines(path: Path = ARMS_FILE) -> dict[str, tuple[str, str, tuple[str, ...]]]:
-    """arm -> (algo, label, hyperparams tokens), from the arms file."""
-    arms = {}
-    for line in path.read_text().splitlines():
-        if line.lstrip().startswith("#") or line.count("|") != 3:
-            continue
-        name, algo, label, hyperparams = (field.strip() for field in line.split("|"))
-        arms[name] = (algo, label, tuple(hyperparams.split()))
-    return arms
+def _arm_lines(path: Path = STUDY) -> dict[str, tuple[str, str, tuple[str, ...]]]:
+    """arm -> (algo, label, hyperparams tokens), from the study file's ``arms``."""
+    return {
+        name: (arm.algo, arm.label or name, arm.hyperparams) for name, arm in load_study(path).arms.items()
+    }
 
 
 def _policy_keywords(text: str) -> dict[str, str]:
     """``"dict(net_arch=[256, 256], scale_by_norm=True)"`` -> ``{"net_arch": "[256,256]", ...}``, the
-    source of each entry without spaces (the arms file's values take none)."""
+    source of each entry without spaces (the study's values take none)."""
     call = ast.parse(text, mode="eval").body
     if not isinstance(call, ast.Call) or call.args:
         raise ZooError(f"policy_kwargs {text!r}: expected dict(key=value, ...)")
@@ -98,8 +98,8 @@ def a_policy_kwargs() -> str:
     return str(prepare(A_ALGO, ENV)[0]["policy_kwargs"])
 
 
-def factors(path: Path = ARMS_FILE) -> list[Factor]:
-    """The ``a_*`` arms of the arms file, in its order, each with the key that tells its level."""
+def factors(path: Path = STUDY) -> list[Factor]:
+    """The ``a_*`` arms of the study file, in its order, each with the key that tells its level."""
     base = _policy_keywords(a_policy_kwargs())
     out = []
     for arm, (algo, _, tokens) in _arm_lines(path).items():
@@ -147,14 +147,22 @@ def design_rows(n_factors: int) -> np.ndarray:
     return rows
 
 
-def design_lines(path: Path = ARMS_FILE) -> list[str]:
-    """The arms file's lines of the screen: ``s01`` .. ``s11`` (row 12, all A, is arm A)."""
+def design_lines(path: Path = STUDY) -> list[str]:
+    """The study file's ``arms`` entries of the screen: ``s01`` .. ``s11`` (row 12, all A, is arm A)."""
     factor_list = factors(path)
     lines = []
     for number, levels in enumerate(design_rows(len(factor_list))[:-1], start=1):
         at_p = "".join("P" if level < 0 else "A" for level in levels)
-        name, label = f"s{number:02d}", f"Screen {number:02d} ({at_p})"
-        lines.append(f"{name:<19} | {A_ALGO} | {label:<36} | {' '.join(row_overrides(levels, factor_list))}")
+        lines += [
+            f"  s{number:02d}:",
+            f"    algo: {A_ALGO}",
+            f"    label: Screen {number:02d} ({at_p})",
+            "    hyperparams:",
+        ]
+        lines += [
+            f"      - {json.dumps(token) if ',' in token else token}"
+            for token in row_overrides(levels, factor_list)
+        ]
     return lines
 
 
@@ -288,7 +296,7 @@ def effects_table(folders: Sequence[str], env_id: str, metric: str) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    sub.add_parser("design", help="print the screen's arm lines for benchmarks/ablation_arms.txt")
+    sub.add_parser("design", help="print the screen's arms for experiments/studies/ablation.yml")
     effects = sub.add_parser("effects", help="fit the factors' main effects over the runs in the folders")
     effects.add_argument("-f", "--folders", nargs="+", required=True)
     effects.add_argument("--env", default=ENV)

@@ -1,4 +1,4 @@
-"""The ablation's arms and its screening design (benchmarks/ablation_arms.txt,
+"""The ablation's arms and its screening design (experiments/studies/ablation.yml,
 experiments/ablation_screen.py): every arm is a run `train` accepts, the screen's rows are the
 committed ones and read back as their levels, and the fit recovers known main effects."""
 
@@ -33,13 +33,15 @@ def test_every_arm_is_a_run_train_accepts():
 def test_the_committed_screen_is_the_design_and_reads_back_as_its_levels():
     factors = screen.factors()
     assert len(factors) == 11 and len({f.key for f in factors}) == 11
-    committed = [line for line in screen.ARMS_FILE.read_text().splitlines() if line.startswith("s")]
-    assert committed == screen.design_lines()
+    text = screen.STUDY.read_text()
+    assert "\n".join(screen.design_lines()) + "\n" in text  # the committed s* arms, as printed
+    committed = [tokens for arm, (_, _, tokens) in screen._arm_lines().items() if arm.startswith("s")]
     rows = screen.design_rows(len(factors))
     assert (rows.sum(axis=0) == 0).all() and (rows.T @ rows == 12 * np.eye(11)).all()  # balanced, orthogonal
-    for levels, line in zip(rows, committed, strict=False):
-        hyperparams, _ = prepare(screen.A_ALGO, ENV, line.split("|")[3].split())
-        assert screen.levels_of(hyperparams, factors) == levels.tolist(), line
+    assert len(committed) == 11
+    for levels, tokens in zip(rows, committed, strict=False):
+        hyperparams, _ = prepare(screen.A_ALGO, ENV, list(tokens))
+        assert screen.levels_of(hyperparams, factors) == levels.tolist(), tokens
     # The two ends are the presets themselves, and one a_* arm flips exactly its own factor.
     assert screen.levels_of(prepare("mqf_authors", ENV)[0], factors) == [1] * 11
     assert screen.levels_of(prepare("mqf", ENV)[0], factors) == [-1] * 11

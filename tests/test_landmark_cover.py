@@ -1,4 +1,4 @@
-"""benchmarks/landmark_cover.py: the last-step cover of landmark runs, checked against the env."""
+"""experiments/landmark_cover.py: the last-step cover of landmark runs, checked against the env."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from sb3_mqf.zoo.cli import main
 from sb3_mqf.zoo.evaluate import evaluate_run
 
 ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("landmark_cover", ROOT / "benchmarks/landmark_cover.py")
+_spec = importlib.util.spec_from_file_location("landmark_cover", ROOT / "experiments/landmark_cover.py")
 landmark_cover = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(landmark_cover)
 

@@ -59,6 +59,7 @@ def _ray_environment():
     """Ray on loopback only, a token of this module's (nothing written to ~/.ray), no usage stats."""
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("RAY_USAGE_STATS_ENABLED", "0")
+        mp.setenv("RAY_worker_niceness", "0")  # workers at the tests' priority, not 15 below it
         mp.setenv("RAY_AUTH_TOKEN", secrets.token_hex(32))
         # 127.0.0.1 stays 127.0.0.1 (Ray replaces it by the host's address, where nothing listens):
         # the variable for the head node's processes, the constant it set for this process's Ray.
@@ -301,7 +302,7 @@ def test_a_malformed_grid_is_one_line_before_ray_starts(tmp_path, capsys, grid, 
 def test_an_env_module_of_the_users_reaches_workers_that_cannot_import_it(tmp_path, capsys):
     """The module lives in a folder only the driver has on its path: without Ray's ``py_modules``
     the workers would fail with ModuleNotFoundError."""
-    from sb3_mqf.zoo.sweep import user_modules
+    from sb3_mqf.zoo.ray_tasks import user_modules
 
     source = tmp_path / "src"
     source.mkdir()

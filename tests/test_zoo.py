@@ -540,51 +540,6 @@ def test_python_dash_m_runs_the_cli():
     assert result.returncode == 2 and "unknown algorithm 'nope'" in result.stderr
 
 
-def test_reproduction_plan_cells_are_valid_and_listed_seed_by_seed(tmp_path):
-    """Every cell of the campaign's plan is a run `train` accepts: a known algorithm with a YAML
-    entry for the env, a budget past the warm-up and within the paper's; and campaign.sh lists
-    the cells left, seed 0 of every method before seed 1."""
-    from sb3_mqf.zoo.hyperparams import load_entry
-
-    lines = [
-        line.split()
-        for line in (ROOT / "benchmarks/reproduction_plan.txt").read_text().splitlines()
-        if line.strip() and not line.lstrip().startswith("#")
-    ]
-    assert {tier for tier, *_ in lines} == {"1", "2", "3", "A", "F"}
-    for _, env, budget, seeds, *algos in lines:
-        assert int(seeds) in (3, 5)
-        for algo in algos:
-            assert algo in ALGOS, algo
-            entry, _ = load_entry(algo, env)
-            assert int(entry["learning_starts"]) < int(budget) <= int(entry["n_timesteps"]), (algo, env)
-
-    def cells_left() -> list[str]:
-        command = [
-            "bash",
-            str(ROOT / "benchmarks/campaign.sh"),
-            "--list",
-            "1",
-            "--only",
-            "LandmarkCapture-2A2L-v0",
-        ]
-        env = {"OUT": str(tmp_path), "PATH": "/usr/bin:/bin"}
-        return subprocess.run(
-            command, env=env, capture_output=True, text=True, check=True
-        ).stdout.splitlines()
-
-    listed = cells_left()
-    assert listed[:4] == [
-        f"LandmarkCapture-2A2L-v0 {a} {s} 50000" for s, a in [(0, "mqf"), (0, "iqf"), (1, "mqf"), (1, "iqf")]
-    ]
-    assert len(listed) == 5 * 2 + 3 * 6
-    done = tmp_path / "2a2l" / "mqf" / "seed0"
-    done.mkdir(parents=True)
-    (done / "final_evaluation.json").write_text("{}")
-    relisted = cells_left()
-    assert relisted == listed[1:]  # a collected cell is not run again
-
-
 def test_one_torch_thread_per_run_is_the_default_and_recorded(tmp_path, monkeypatch):
     import torch
 

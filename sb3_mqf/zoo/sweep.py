@@ -27,12 +27,11 @@ not an installed package is shipped to the workers with each task (Ray's
 must be installed on every node.
 
 Ray is an optional dependency (``pip install 'sb3-mqf[distributed]'``) and is
-imported only here, when a sweep starts.
+imported only when a sweep starts (:mod:`~sb3_mqf.zoo.ray_tasks`).
 """
 
 from __future__ import annotations
 
-import importlib.util
 import itertools
 import os
 import socket
@@ -49,19 +48,25 @@ from sb3_mqf.zoo.build import check_buildable, prepare
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.hyperparams import entry_key, parse_overrides
 from sb3_mqf.zoo.job import INTERRUPTED, TrainJob, check_job_options, run_job
+from sb3_mqf.zoo.ray_tasks import check_address, connect, import_ray, run_tasks, user_modules
 from sb3_mqf.zoo.run_folder import RunFolder, env_folder_name
 from sb3_mqf.zoo.runs import allocate_run_dirs, numbered_runs
 
-__all__ = ["Cell", "find_cell_run", "grid_points", "import_ray", "sweep", "sweep_command", "user_modules"]
+__all__ = [
+    "Cell",
+    "cell_jobs",
+    "find_cell_run",
+    "grid_points",
+    "run_cell",
+    "sweep",
+    "sweep_command",
+]
 
 #: ``config.yml``'s ``status`` of a folder the driver allocated and no task has started yet.
 QUEUED = "queued"
 
 #: Default retries of a task whose worker died (Ray's ``max_retries``).
 DEFAULT_MAX_RETRIES = 3
-
-#: The optional dependency, as the error message names it.
-EXTRA = "pip install 'sb3-mqf[distributed]'"
 
 
 @dataclass(frozen=True)
@@ -128,18 +133,6 @@ def grid_points(
     return list(itertools.product(*axes))
 
 
-def import_ray() -> Any:
-    """``import ray``, or one line naming the extra that installs it.
-
-    :raises ZooError: when Ray is not installed
-    """
-    try:
-        import ray
-    except ImportError:
-        raise ZooError(f"sweep needs Ray, which is not installed: {EXTRA}") from None
-    return ray
-
-
 def _same(a: Any, b: Any) -> bool:
     """Hyperparameters compared as ``config.yml`` stores them (a YAML round trip)."""
     return yaml.safe_load(yaml.safe_dump(a)) == yaml.safe_load(yaml.safe_dump(b))
@@ -189,7 +182,7 @@ def _queue(log_folder: str | Path, cell: Cell, hyperparams: dict[str, Any], conf
     return run_dir
 
 
-def _run_cell(job: TrainJob) -> dict[str, Any]:
+def run_cell(job: TrainJob) -> dict[str, Any]:
     """The Ray task of one cell: train the run, or continue it from its last checkpoint.
 
     A retry after a dead worker finds the checkpoint the worker wrote and the
@@ -239,71 +232,6 @@ def _result(
     }
 
 
-def user_modules(env_ids: list[str]) -> list[str]:
-    """The files or package folders of the ``module:callable`` envs among ``env_ids`` that are not
-    installed packages (not under a ``site-packages`` folder): what Ray must ship to its workers."""
-    out = set()
-    for env_id in env_ids:
-        if ":" not in env_id:
-            continue
-        spec = importlib.util.find_spec(env_id.split(":", 1)[0].split(".", 1)[0])  # imports nothing
-        if spec is None or not spec.origin or not spec.has_location:
-            continue  # not importable here either: building the env names the problem
-        origin = Path(spec.origin).resolve()
-        if {"site-packages", "dist-packages"} & set(origin.parts):
-            continue
-        out.add(str(origin.parent if origin.name == "__init__.py" else origin))
-    return sorted(out)
-
-
-def _check_address(address: str) -> None:
-    """Refuse an address where nothing listens, in one line (Ray itself would retry for a while)."""
-    if address in ("auto", "local") or "://" in address:
-        return
-    host, sep, port = address.rpartition(":")
-    if not sep or not host or not port.isdigit():
-        raise ZooError(f"--address {address}: expected HOST:PORT of a Ray head node (ray start --head)")
-    try:
-        socket.create_connection((host.strip("[]"), int(port)), timeout=5).close()
-    except OSError as exc:
-        reason = exc.strerror or type(exc).__name__
-        raise ZooError(
-            f"--address {address}: no Ray cluster reachable there ({reason}); start its head node with "
-            "`ray start --head`, or leave --address out to run on this machine"
-        ) from None
-
-
-def _connect(ray: Any, address: str | None, num_cpus: int | None, modules: list[str]) -> bool:
-    """Join the cluster at ``address`` or start a local Ray, shipping ``modules`` (see
-    :func:`user_modules`) to its workers; ``True`` when this call started it.
-
-    A Ray already initialised in this process (an embedding program, the tests) is used as it is:
-    Ray ships local modules only from ``ray.init``, so that program's ``runtime_env`` must hold them.
-    """
-    if ray.is_initialized():
-        if modules:
-            print(
-                f"sweep: Ray was started by this program; its workers import {', '.join(modules)} only if "
-                "its ray.init(runtime_env={'py_modules': [...]}) or PYTHONPATH holds them",
-                file=sys.stderr,
-            )
-        return False
-    if address is not None:
-        _check_address(address)
-    kwargs: dict[str, Any] = {"log_to_driver": False, "logging_level": "WARNING"}
-    if modules:
-        kwargs["runtime_env"] = {"py_modules": modules}
-    if address is None:  # "local": a new Ray, never one that `ray start` left running here
-        kwargs["num_cpus"] = num_cpus
-    try:
-        ray.init(address=address or "local", **kwargs)
-    except (ConnectionError, RuntimeError, ValueError, TimeoutError) as exc:
-        text = " ".join(str(exc).split()) or type(exc).__name__
-        where = f"--address {address}" if address is not None else "local Ray"
-        raise ZooError(f"{where}: cannot connect ({text[:300]})") from None
-    return True
-
-
 def _cell_jobs(args: Any, command: str) -> tuple[list[tuple[Cell, TrainJob]], list[tuple[Cell, Path]]]:
     """Every cell's job (allocating the folders of new cells), and the cells already complete or failed.
 
@@ -319,45 +247,86 @@ def _cell_jobs(args: Any, command: str) -> tuple[list[tuple[Cell, TrainJob]], li
         hyperparams, path = prepare(algo, env_id, overrides or None, None, args.n_timesteps, env_kwargs)
         check_buildable(algo, env_id, hyperparams, args.device)
         prepared[(algo, env_id, point)] = hyperparams, path
-    log_folder = Path(args.log_folder).resolve()  # workers on other hosts and folders read it too
     todo: list[tuple[Cell, TrainJob]] = []
     done: list[tuple[Cell, Path]] = []
     for (algo, env_id, point), (hyperparams, path) in prepared.items():
-        budget = int(hyperparams["n_timesteps"])
-        save_freq = args.save_freq if args.save_freq is not None else max(1, budget // 10)
         label = None
         if point:
             label = f"{method_label(algo, hyperparams)} [{', '.join(f'{k}={v}' for k, v in point)}]"
-        for seed in args.seeds:
-            cell = Cell(algo, env_id, seed, point)
-            run_dir = find_cell_run(log_folder, cell, hyperparams)
-            if run_dir is not None and RunFolder(run_dir).load_config().get("status") in (
-                "complete",
-                "failed",
-            ):
-                done.append((cell, run_dir))  # a failed run is kept as the record, not trained again
-                continue
-            if run_dir is None:
-                run_dir = _queue(log_folder, cell, hyperparams, str(path))
-            job = TrainJob(
-                algo=algo,
-                env_id=env_id,
-                seed=seed,
-                run_dir=str(run_dir),
-                hyperparams=dict(hyperparams),
-                conf_file=str(path),
-                conf_entry=entry_key(algo, env_id),
-                eval_freq=args.eval_freq,
-                eval_episodes=args.eval_episodes,
-                save_freq=save_freq,
-                device=args.device,
-                verbose=0,
-                n_threads=1,  # one CPU per run
-                command=command,
-                callbacks=list(getattr(args, "callbacks", None) or []),
-                label=label,
-            )
-            todo.append((cell, job))
+        jobs, complete = cell_jobs(
+            algo,
+            env_id,
+            args.seeds,
+            hyperparams,
+            path,
+            log_folder=args.log_folder,
+            eval_freq=args.eval_freq,
+            eval_episodes=args.eval_episodes,
+            save_freq=args.save_freq,
+            device=args.device,
+            command=command,
+            callbacks=list(getattr(args, "callbacks", None) or []),
+            label=label,
+            point=point,
+        )
+        todo += jobs
+        done += complete
+    return todo, done
+
+
+def cell_jobs(
+    algo: str,
+    env_id: str,
+    seeds: list[int],
+    hyperparams: dict[str, Any],
+    conf_file: str | Path,
+    *,
+    log_folder: str | Path,
+    eval_freq: int,
+    eval_episodes: int,
+    save_freq: int | None,
+    device: str,
+    command: str,
+    callbacks: list[Any] | None = None,
+    label: str | None = None,
+    point: tuple[tuple[str, str], ...] = (),
+) -> tuple[list[tuple[Cell, TrainJob]], list[tuple[Cell, Path]]]:
+    """The jobs of one algorithm's cells with these merged ``hyperparams``, one per seed (a new
+    cell's folder is allocated, ``status: queued``), and the cells already complete or failed.
+
+    ``save_freq`` ``None`` checkpoints every tenth of the budget, so a retried task loses little.
+    """
+    log_folder = Path(log_folder).resolve()  # workers on other hosts and folders read it too
+    budget = int(hyperparams["n_timesteps"])
+    todo: list[tuple[Cell, TrainJob]] = []
+    done: list[tuple[Cell, Path]] = []
+    for seed in seeds:
+        cell = Cell(algo, env_id, seed, point)
+        run_dir = find_cell_run(log_folder, cell, hyperparams)
+        if run_dir is not None and RunFolder(run_dir).load_config().get("status") in ("complete", "failed"):
+            done.append((cell, run_dir))  # a failed run is kept as the record, not trained again
+            continue
+        if run_dir is None:
+            run_dir = _queue(log_folder, cell, hyperparams, str(conf_file))
+        job = TrainJob(
+            algo=algo,
+            env_id=env_id,
+            seed=seed,
+            run_dir=str(run_dir),
+            hyperparams=dict(hyperparams),
+            conf_file=str(conf_file),
+            conf_entry=entry_key(algo, env_id),
+            eval_freq=eval_freq,
+            eval_episodes=eval_episodes,
+            save_freq=save_freq if save_freq is not None else max(1, budget // 10),
+            device=device,
+            verbose=0,
+            n_threads=1,  # one CPU per run
+            command=command,
+            callbacks=list(callbacks or []),
+            label=label,
+        )
+        todo.append((cell, job))
     return todo, done
 
 
@@ -368,7 +337,7 @@ def sweep(args: Any) -> int:
     command = "sb3-mqf sweep " + " ".join(args.argv) if getattr(args, "argv", None) else "sb3-mqf sweep"
     ray = import_ray()
     if args.address is not None:
-        _check_address(args.address)  # before any run folder is queued
+        check_address(args.address)  # before any run folder is queued
     todo, done = _cell_jobs(args, command)
     total = len(todo) + len(done)
     failed: list[str] = []
@@ -388,22 +357,13 @@ def sweep(args: Any) -> int:
             return _summary(args, total, failed, kept)
         print(f"sweep: all {total} runs complete, nothing to do")
         return _report(args, 0)
-    started = _connect(ray, args.address, args.num_cpus, user_modules(args.envs))
+    started = connect(ray, args.address, args.num_cpus, user_modules(args.envs))
     try:
-        task = ray.remote(_run_cell).options(
-            num_cpus=1, max_retries=args.max_retries, retry_exceptions=False, name="sb3-mqf-run"
-        )
-        pending = {task.remote(job): (cell, job) for cell, job in todo}
-        print(f"sweep: {len(done)} of {total} runs complete, {len(pending)} submitted")
+        print(f"sweep: {len(done)} of {total} runs complete, {len(todo)} submitted")
+        calls = {i: (job,) for i, (_, job) in enumerate(todo)}
         with tqdm(total=total, initial=len(done), unit="run", file=sys.stderr, disable=None) as bar:
-            while pending:
-                (ref,), _ = ray.wait(list(pending), num_returns=1)
-                cell, job = pending.pop(ref)
-                try:
-                    result = ray.get(ref)
-                except ray.exceptions.RayError as exc:
-                    line = " ".join(str(exc).split())[:300]
-                    result = {"code": 1, "message": f"{type(exc).__name__}: {line}", "status": None}
+            for i, result in run_tasks(ray, run_cell, calls, args.max_retries):
+                cell, job = todo[i]
                 bar.write(_line(cell, job, result))
                 if result["code"] != 0 or result["status"] != "complete":
                     failed.append(job.run_dir)

@@ -16,12 +16,12 @@ seed and copies), and counts at each episode's last step:
   within 0.15 of one landmark.
 
 It needs the run folders with their models (``logs/reproduction/...``, which
-``benchmarks/reproduce_cell.sh`` writes) and a per-agent layout (MQF, IQF, not CQF).
+``experiments/campaign.py`` writes) and a per-agent layout (MQF, IQF, not CQF).
 
 Usage::
 
-    OMP_NUM_THREADS=1 python benchmarks/landmark_cover.py \
-        logs/reproduction/5a5l/seed*/iqf/*_1 logs/reproduction/5a5l/seed*/mqf/*_1
+    OMP_NUM_THREADS=1 python experiments/landmark_cover.py \
+        logs/reproduction/5a5l/iqf/iqf/*_* logs/reproduction/5a5l/mqf/mqf/*_*
 """
 
 from __future__ import annotations

@@ -15,8 +15,8 @@ reward timing with the reference implementation's under the same policy
 
 Usage::
 
-    OMP_NUM_THREADS=1 python benchmarks/scripted_play.py
-    OMP_NUM_THREADS=1 python benchmarks/scripted_play.py --episodes 1000 --seed 0 \
+    OMP_NUM_THREADS=1 python experiments/scripted_play.py
+    OMP_NUM_THREADS=1 python experiments/scripted_play.py --episodes 1000 --seed 0 \
         --env-ids PredatorPrey-ICPP-v0 PredatorPrey-SPP-v0
 """
 

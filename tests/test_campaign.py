@@ -1,0 +1,228 @@
+"""experiments/campaign.py: the committed studies load and build, a study's cells run as Ray tasks
+and are collected and committed as each finishes, a collected cell is not run again, and a
+campaign cell trains exactly what ``sb3-mqf train`` trains."""
+
+from __future__ import annotations
+
+import gzip
+import importlib.util
+import json
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_zoo import ENV, TINY
+
+from sb3_mqf.zoo.build import prepare
+from sb3_mqf.zoo.cli import main as sb3_mqf
+from sb3_mqf.zoo.hyperparams import load_entry
+
+ray = pytest.importorskip("ray")
+
+ROOT = Path(__file__).resolve().parents[1]
+_spec = importlib.util.spec_from_file_location("campaign", ROOT / "experiments/campaign.py")
+assert _spec is not None and _spec.loader is not None
+campaign = importlib.util.module_from_spec(_spec)
+sys.modules["campaign"] = campaign
+_spec.loader.exec_module(campaign)
+
+BUDGET = 200
+STUDY = f"""
+out: results/tiny
+logs: logs/tiny
+arms:
+  mse:
+    algo: mqf
+    label: MQF, MSE
+    hyperparams: [loss:mse]
+lines:
+  - env: {ENV}
+    budget: {BUDGET}
+    seeds: 2
+    arms: [mqf, mse]
+    eval_freq: 100
+    eval_episodes: 2
+    final_episodes: 4
+    final_n_envs: 2
+    hyperparams: {json.dumps(TINY)}
+"""
+
+
+@pytest.mark.parametrize("study", sorted((ROOT / "experiments/studies").glob("*.yml")), ids=lambda p: p.stem)
+def test_every_committed_study_loads_and_every_cell_is_a_run_train_accepts(study):
+    """A known algorithm with a YAML entry for the env, a budget past the warm-up and within the
+    paper's, the arm's overrides accepted."""
+    loaded = campaign.load_study(study)
+    assert loaded.cells and loaded.out.parent == ROOT / "results"
+    for arm, env, budget, extra in {(c.arm, c.env, c.budget, c.hyperparams) for c in loaded.cells}:
+        hyperparams, _ = prepare(arm.algo, env, [*extra, *arm.hyperparams] or None, n_timesteps=budget)
+        full_budget = load_entry(arm.algo, env)[0]["n_timesteps"]
+        assert int(hyperparams["learning_starts"]) < budget <= int(full_budget), (arm, env)
+
+
+def test_the_cells_interleave_seeds_across_arms_and_collected_ones_are_left_out(
+    tmp_path, monkeypatch, capsys
+):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "study.yml").write_text(STUDY)
+    study = campaign.load_study("study.yml")
+    assert [(c.arm.name, c.seed) for c in study.cells] == [("mqf", 0), ("mse", 0), ("mqf", 1), ("mse", 1)]
+    assert dict(study.cells[0].protocol)["eval_freq"] == 100 and study.cells[1].arm.hyperparams == (
+        "loss:mse",
+    )
+    dest = tmp_path / "results/tiny/2a2l/mse/seed0"
+    assert study.dest(study.cells[1]) == dest
+    dest.mkdir(parents=True)
+    (dest / "final_evaluation.json").write_text("{}")
+    assert campaign.main(["list", "study.yml"]) == 0
+    assert capsys.readouterr().out.splitlines() == [
+        f"mqf on {ENV}, seed 0, {BUDGET} env steps",
+        f"mqf on {ENV}, seed 1, {BUDGET} env steps",
+        f"mse on {ENV}, seed 1, {BUDGET} env steps",
+    ]
+    assert campaign.main(["list", "study.yml", "--arms", "mse", "--seeds", "1"]) == 0
+    assert capsys.readouterr().out == f"mse on {ENV}, seed 1, {BUDGET} env steps\n"
+
+
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        (None, "cannot read the study"),
+        ("out: results/x\nlogs: logs/x\n", "a non-empty list of lines"),
+        (
+            "out: r\nlogs: l\nlines: [{env: E, budget: 10, seeds: 0, arms: [mqf]}]\n",
+            "line 1: seeds must be a count > 0",
+        ),
+        (
+            "out: r\nlogs: l\nlines: [{env: E, budget: 10, seeds: 1, arms: [mqf], seed: 3}]\n",
+            "line 1: expected a mapping of",
+        ),
+        (
+            "out: r\nlogs: l\narms: {x: {label: X}}\nlines: [{env: E, budget: 10, seeds: 1, arms: [x]}]\n",
+            "arms: x:",
+        ),
+        (
+            "out: r\nlogs: l\nlines: [{env: E, budget: 10, seeds: 1, arms: [mqf], hyperparams: [tau]}]\n",
+            "KEY:VALUE",
+        ),
+    ],
+)
+def test_a_bad_study_is_one_line_naming_the_file_and_entry(tmp_path, capsys, text, fragment):
+    path = tmp_path / "study.yml"
+    if text is not None:
+        path.write_text(text)
+    assert campaign.main(["list", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"campaign: {path}: ") and fragment in err, err
+
+
+def test_an_unknown_tier_or_arm_is_refused(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "study.yml").write_text(STUDY)
+    assert campaign.main(["list", "study.yml", "--arms", "huber"]) == 2
+    assert "no arm huber (it has mqf, mse)" in capsys.readouterr().err
+
+
+@pytest.fixture
+def ray_session(monkeypatch):
+    """A local Ray of 2 CPUs on loopback, with a short folder for its sockets."""
+    import secrets
+
+    monkeypatch.setenv("RAY_USAGE_STATS_ENABLED", "0")
+    monkeypatch.setenv("RAY_worker_niceness", "0")
+    monkeypatch.setenv("RAY_AUTH_TOKEN", secrets.token_hex(32))
+    monkeypatch.setenv("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+    monkeypatch.setattr(ray._private.ray_constants, "ENABLE_RAY_CLUSTER", False)
+    temp = Path(tempfile.mkdtemp(prefix="sbc", dir="/tmp"))
+    ray.init(
+        num_cpus=2,
+        object_store_memory=80 * 2**20,
+        include_dashboard=False,
+        log_to_driver=False,
+        _temp_dir=str(temp),
+    )
+    yield
+    ray.shutdown()
+    shutil.rmtree(temp, ignore_errors=True)
+
+
+def _git(repo: Path, *args: str) -> str:
+    return subprocess.run(["git", "-C", str(repo), *args], capture_output=True, text=True, check=True).stdout
+
+
+def test_a_study_runs_collects_and_commits_each_cell_and_trains_what_train_trains(
+    tmp_path, monkeypatch, capsys, ray_session
+):
+    monkeypatch.chdir(tmp_path)
+    _git(tmp_path, "init", "-q")
+    _git(
+        tmp_path, "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "--allow-empty", "-m", "start"
+    )
+    monkeypatch.setenv("GIT_AUTHOR_NAME", "t")
+    monkeypatch.setenv("GIT_AUTHOR_EMAIL", "t@t")
+    monkeypatch.setenv("GIT_COMMITTER_NAME", "t")
+    monkeypatch.setenv("GIT_COMMITTER_EMAIL", "t@t")
+    (tmp_path / "study.yml").write_text(STUDY)
+
+    assert campaign.main(["run", "study.yml", "--seeds", "0", "--commit"]) == 0
+    out = capsys.readouterr().out
+    assert "0 of 2 cells collected, 2 to run, 2 at a time" in out and out.count("done: ") == 2
+    for arm in ("mqf", "mse"):
+        dest = tmp_path / f"results/tiny/2a2l/{arm}/seed0"
+        names = {p.name for p in dest.iterdir()}
+        assert names == {
+            "config.yml",
+            "evaluations.csv",
+            "evaluations.npz",
+            "final_evaluation.json",
+            "0.monitor.csv.gz",
+        }
+        final = json.loads((dest / "final_evaluation.json").read_text())
+        assert final["n_episodes"] == 4 and final["seed"] == 1000 and final["n_envs"] == 2
+        assert gzip.decompress((dest / "0.monitor.csv.gz").read_bytes()).startswith(b"#")
+    log = _git(tmp_path, "log", "--format=%s")
+    assert (
+        log.count("Campaign study: ") == 2 and "mse on LandmarkCapture-2A2L-v0, seed 0, 200 env steps" in log
+    )
+    assert _git(tmp_path, "status", "--porcelain", "results") == ""
+
+    # Collected cells are not run again; the rest of the study is.
+    assert campaign.main(["run", "study.yml", "--seeds", "0"]) == 0
+    assert "all 2 cells collected" in capsys.readouterr().out
+
+    # The same cell through `sb3-mqf train` and `sb3-mqf evaluate`, as the campaign's shell runner did.
+    run = tmp_path / "train/mqf" / f"{ENV}_1"
+    common = ["--eval-freq", "100", "--eval-episodes", "2", "--no-progress", "--verbose", "0"]
+    assert (
+        sb3_mqf(
+            [
+                "train",
+                "--algo",
+                "mqf",
+                "--env",
+                ENV,
+                "-n",
+                str(BUDGET),
+                "--seed",
+                "0",
+                "-f",
+                "train",
+                "--save-freq",
+                str(BUDGET // 10),
+                *common,
+                "--hyperparams",
+                *TINY,
+            ]
+        )
+        == 0
+    )
+    assert sb3_mqf(["evaluate", str(run), "-n", "4", "--n-envs", "2", "--seed", "1000"]) == 0
+    ours = tmp_path / "results/tiny/2a2l/mqf/seed0"
+    with np.load(ours / "evaluations.npz") as a, np.load(run / "evaluations.npz") as b:
+        assert sorted(a.files) == sorted(b.files) and all(np.array_equal(a[k], b[k]) for k in a.files)
+    theirs = json.loads((run / "final_evaluation.json").read_text())
+    assert json.loads((ours / "final_evaluation.json").read_text())["metrics"] == theirs["metrics"]
