@@ -4,7 +4,7 @@ Why: a Q-functional predicts the basis coefficients once per state, so K actions
 cost one ``[B, n_terms] @ [n_terms, K]`` product on top of the network, while an
 SB3-style critic ``Q(s, a)`` needs a full forward pass per (state, action) pair,
 B * K rows. This measures both, and the coefficient network alone, to check the
-two claims of issue 2: QF at least 200x faster than the critic at K = 1000, and
+two claims made for Q-functionals: QF at least 200x faster than the critic at K = 1000, and
 QF's greedy step under 2x its network's forward pass.
 
 Timed (all under ``torch.no_grad()``, one thread, float32, CPU):

@@ -1,4 +1,4 @@
-"""Time one MQF and one CQF gradient step against the number of agents (issue 7, scaling).
+"""Time one MQF and one CQF gradient step against the number of agents.
 
 N agents with 2-D actions each; batch 512, 1 000 sampled actions, 3 x 256 tanh,
 polynomial rank 2. MQF's per-agent basis stays at C(2 + 2, 2) = 6 terms while CQF's
