@@ -50,7 +50,7 @@ from filelock import FileLock
 from sb3_mqf.zoo.build import check_buildable, prepare
 from sb3_mqf.zoo.cli import main as sb3_mqf
 from sb3_mqf.zoo.errors import ZooError
-from sb3_mqf.zoo.ray_tasks import connect, import_ray, run_tasks
+from sb3_mqf.zoo.ray_tasks import connect, import_ray, run_tasks, user_modules
 from sb3_mqf.zoo.run_folder import RunFolder, env_folder_name
 from sb3_mqf.zoo.sweep import cell_jobs, run_cell
 
@@ -293,7 +293,7 @@ def run_study(study: Study, cells: Sequence[Cell], jobs: int, do_commit: bool, c
         hyperparams, conf = prepare(cell.arm.algo, cell.env, overrides, None, cell.budget, None)
         check_buildable(cell.arm.algo, cell.env, hyperparams, "cpu")
         cell_of[cell] = hyperparams, conf
-    failed = 0
+    kept: list[str] = []  # failed for good: status failed, why in config.yml and traceback.txt
     for cell, (hyperparams, conf) in cell_of.items():
         protocol = dict(cell.protocol)
         new, done = cell_jobs(
@@ -314,24 +314,54 @@ def run_study(study: Study, cells: Sequence[Cell], jobs: int, do_commit: bool, c
             calls[cell] = (job.run_dir, job, protocol)
         for _, run_dir in done:  # trained already: a failed run is kept as the record, not run again
             if RunFolder(run_dir).load_config().get("status") == "failed":
-                failed += 1
+                kept.append(str(run_dir))
                 print(f"failed: {cell}: {run_dir}: status failed (kept, not run again)", flush=True)
             else:
                 calls[cell] = (str(run_dir), None, protocol)
-    if not calls:
+    unfinished: list[str] = []
+    if calls:
+        code = _run_calls(study, calls, jobs, do_commit, unfinished, kept, len(cells) - len(todo), len(cells))
+        if code:
+            return code
+    if unfinished or kept:
+        print(
+            f"campaign: {len(unfinished) + len(kept)} of {len(todo)} cells did not finish"
+            + (f"; run the same command again to resume {', '.join(unfinished)}" if unfinished else "")
+            + (
+                f"; {', '.join(kept)} failed (the error in config.yml's failed_by, the traceback in "
+                "traceback.txt): fix the cause and move the folder away to run it anew"
+                if kept
+                else ""
+            ),
+            file=sys.stderr,
+        )
         return 1
+    print(f"campaign: all {len(cells)} cells collected in {study.out}")
+    return 0
+
+
+def _run_calls(
+    study: Study,
+    calls: dict[Cell, tuple[Any, ...]],
+    jobs: int,
+    do_commit: bool,
+    unfinished: list[str],
+    kept: list[str],
+    collected: int,
+    total: int,
+) -> int:
+    """Run the cells' tasks, collecting (and committing) each as it finishes; a run that did not
+    finish goes to ``unfinished``, or to ``kept`` when it failed for good. 0, or 130 when interrupted."""
     ray = import_ray("the campaign")
     if __name__ != "__main__":  # imported (tests, ablation_screen): workers cannot import this file
         ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
-    print(
-        f"campaign: {len(cells) - len(todo)} of {len(cells)} cells collected, {len(todo)} to run, {jobs} at a time"
-    )
-    started = connect(ray, None, jobs, [])
+    print(f"campaign: {collected} of {total} cells collected, {len(calls)} to run, {jobs} at a time")
+    started = connect(ray, None, jobs, user_modules([cell.env for cell in calls]))
     try:
         for cell, result in run_tasks(ray, train_and_evaluate, calls, max_retries=3):
             run_dir = calls[cell][0]
             if result["code"] != 0 or result["status"] != "complete":
-                failed += 1
+                (kept if result["status"] == "failed" else unfinished).append(str(run_dir))
                 print(
                     f"failed: {cell}: {run_dir}: {result.get('message') or result.get('status')}", flush=True
                 )
@@ -347,13 +377,6 @@ def run_study(study: Study, cells: Sequence[Cell], jobs: int, do_commit: bool, c
     finally:
         if started:
             ray.shutdown()
-    if failed:
-        print(
-            f"campaign: {failed} of {len(todo)} cells did not finish; run the same command again to resume",
-            file=sys.stderr,
-        )
-        return 1
-    print(f"campaign: all {len(cells)} cells collected in {study.out}")
     return 0
 
 

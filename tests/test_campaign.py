@@ -226,3 +226,37 @@ def test_a_study_runs_collects_and_commits_each_cell_and_trains_what_train_train
         assert sorted(a.files) == sorted(b.files) and all(np.array_equal(a[k], b[k]) for k in a.files)
     theirs = json.loads((run / "final_evaluation.json").read_text())
     assert json.loads((ours / "final_evaluation.json").read_text())["metrics"] == theirs["metrics"]
+
+
+def test_a_failed_cell_is_kept_and_named_not_run_again(tmp_path, monkeypatch, capsys):
+    """A cell whose run failed for good (``status: failed``) is reported with what to do, and no
+    task starts for it."""
+    from sb3_mqf.zoo.run_folder import RunFolder
+    from sb3_mqf.zoo.sweep import cell_jobs
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "study.yml").write_text(STUDY)
+    study = campaign.load_study("study.yml")
+    cell = study.cells[0]
+    hyperparams, conf = prepare("mqf", ENV, list(cell.hyperparams), n_timesteps=BUDGET)
+    ((_, job),), _ = cell_jobs(
+        "mqf",
+        ENV,
+        [0],
+        hyperparams,
+        conf,
+        log_folder=study.log_folder(cell),
+        eval_freq=100,
+        eval_episodes=2,
+        save_freq=None,
+        device="cpu",
+        command="test",
+    )
+    run = RunFolder(job.run_dir)
+    run.write_config({**run.load_config(), "status": "failed", "failed_by": "ValueError: boom"})
+    monkeypatch.setattr(campaign, "_run_calls", lambda *a: pytest.fail("no task may start"))
+    assert campaign.main(["run", "study.yml", "--arms", "mqf", "--seeds", "0"]) == 1
+    out, err = capsys.readouterr()
+    assert f"failed: {cell}: {job.run_dir}: status failed (kept, not run again)" in out
+    assert "1 of 1 cells did not finish" in err and "fix the cause and move the folder away" in err
+    assert err.count("\n") == 1
