@@ -340,6 +340,21 @@ def run_study(study: Study, cells: Sequence[Cell], jobs: int, do_commit: bool, c
     return 0
 
 
+def _warn_autogroup(flag: Path = Path("/proc/sys/kernel/sched_autogroup_enabled")) -> None:
+    """Say so when nice cannot order this campaign's cells against other sessions' work."""
+    try:
+        enabled = flag.read_text().strip() == "1"
+    except OSError:
+        return
+    if enabled:
+        print(
+            "campaign: autogroup scheduling is on, so every session gets an equal share of the cores "
+            "whatever its nice value, and work of another session takes half of them from the cells; "
+            "`sysctl kernel.sched_autogroup_enabled=0` (as root) turns it off",
+            file=sys.stderr,
+        )
+
+
 def _run_calls(
     study: Study,
     calls: dict[Cell, tuple[Any, ...]],
@@ -353,6 +368,7 @@ def _run_calls(
     """Run the cells' tasks, collecting (and committing) each as it finishes; a run that did not
     finish goes to ``unfinished``, or to ``kept`` when it failed for good. 0, or 130 when interrupted."""
     ray = import_ray("the campaign")
+    _warn_autogroup()
     if __name__ != "__main__":  # imported (tests, ablation_screen): workers cannot import this file
         ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
     print(f"campaign: {collected} of {total} cells collected, {len(calls)} to run, {jobs} at a time")
