@@ -47,6 +47,7 @@ from typing import Any
 import yaml
 from filelock import FileLock
 
+from sb3_mqf.zoo.algos import ALGOS
 from sb3_mqf.zoo.build import check_buildable, prepare
 from sb3_mqf.zoo.cli import main as sb3_mqf
 from sb3_mqf.zoo.errors import ZooError
@@ -152,12 +153,12 @@ def load_study(path: str | Path) -> Study:
         raise _fail(path, "top level", "expected a mapping with out, logs and a non-empty list of lines")
     for key in ("out", "logs"):
         if not isinstance(data.get(key), str):
-            raise _fail(
-                path, key, "expected a folder (relative to where the campaign runs: the project root)"
-            )
+            raise _fail(path, key, "expected a folder, relative to the project root")
     unknown = set(data) - {"out", "logs", "lines", "arms"}
     if unknown:
         raise _fail(path, "top level", f"unknown keys {sorted(unknown)}; expected out, logs, arms, lines")
+    if not isinstance(data.get("arms") or {}, dict):
+        raise _fail(path, "arms", "expected a mapping of arm names to {algo, label, hyperparams}")
     arms: dict[str, Arm] = {}
     for name, spec in (data.get("arms") or {}).items():
         if not isinstance(spec, dict) or not isinstance(spec.get("algo"), str) or set(spec) - ARM_KEYS:
@@ -176,12 +177,24 @@ def load_study(path: str | Path) -> Study:
             raise _fail(path, where, f"seeds must be a count > 0 (seeds 0 .. seeds-1), got {seeds!r}")
         if not isinstance(names, list) or not names:
             raise _fail(path, where, "arms must be a non-empty list of arm or algorithm names")
+        unknown_arms = [str(name) for name in names if name not in arms and name not in ALGOS]
+        if unknown_arms:
+            raise _fail(
+                path, where, f"{', '.join(unknown_arms)}: neither an arm of the study nor an algorithm"
+            )
         protocol = {**PROTOCOL, **FAMILY_PROTOCOL.get(env.split("-", 1)[0], {})}
         protocol.update({key: line[key] for key in PROTOCOL if key in line})
+        for key, value in protocol.items():
+            flag = key == "authors_protocol"
+            if type(value) is not (bool if flag else int) or (not flag and key != "eval_freq" and value <= 0):
+                wanted = "true or false" if flag else "a whole number > 0"
+                raise _fail(path, where, f"{key} must be {wanted}, got {value!r}")
         hyperparams = _tokens(path, where, line.get("hyperparams"))
         for seed in range(seeds):
             for name in names:
                 arm = arms.get(name, Arm(name, name))
+                if any((c.env, c.arm.name, c.seed) == (env, name, seed) for c in cells):
+                    raise _fail(path, where, f"{name} on {env}, seed {seed} is a cell of an earlier line too")
                 cells.append(
                     Cell(
                         str(line.get("tier", "")),
@@ -193,7 +206,15 @@ def load_study(path: str | Path) -> Study:
                         hyperparams,
                     )
                 )
-    return Study(path, Path(data["out"]).resolve(), Path(data["logs"]).resolve(), tuple(cells), arms)
+    root = project_root(path)
+    return Study(path, root / data["out"], root / data["logs"], tuple(cells), arms)
+
+
+def project_root(path: Path) -> Path:
+    """The repository of a study file (the nearest folder above it holding ``.git``; its own folder
+    outside one): ``out`` and ``logs`` are relative to it, wherever the command runs."""
+    folder = path.resolve().parent
+    return next((f for f in (folder, *folder.parents) if (f / ".git").exists()), folder)
 
 
 def select(
@@ -205,16 +226,18 @@ def select(
 ) -> list[Cell]:
     """The study's cells of these tiers, env, arms and seeds (all of each when not given).
 
-    :raises ZooError: a tier or arm the study does not have
+    :raises ZooError: a tier, env, arm or seed the study does not have
     """
     for given, known, what in (
         (tiers, {c.tier for c in study.cells}, "tier"),
+        ([only] if only else None, {c.env for c in study.cells}, "env"),
         (arms, {c.arm.name for c in study.cells}, "arm"),
+        (seeds, {c.seed for c in study.cells}, "seed"),
     ):
-        missing = sorted(set(given or ()) - known)
+        missing = sorted(map(str, set(given or ()) - known))
         if missing:
             raise ZooError(
-                f"{study.path}: no {what} {', '.join(missing)} (it has {', '.join(sorted(known))})"
+                f"{study.path}: no {what} {', '.join(missing)} (it has {', '.join(sorted(map(str, known)))})"
             )
     return [
         cell
@@ -242,7 +265,7 @@ def train_and_evaluate(run_dir: str, job: Any | None, protocol: dict[str, Any]) 
     if protocol["authors_protocol"]:
         finals.append(("final_evaluation_authors.json", ["--protocol", "authors", "-n", "10"]))
     for name, options in finals:
-        if (run / name).is_file():
+        if _measured_as(run / name, options):
             continue
         out, err = io.StringIO(), io.StringIO()
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
@@ -252,37 +275,74 @@ def train_and_evaluate(run_dir: str, job: Any | None, protocol: dict[str, Any]) 
     return result
 
 
+def _measured_as(path: Path, options: list[str]) -> bool:
+    """Whether ``path`` is a final evaluation of the final model by ``evaluate <options> --seed 1000``
+    (not one of a checkpoint, or with other episodes, copies or seed, that an earlier evaluate left)."""
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return False
+    given = dict(zip(options[::2], options[1::2], strict=True))
+    return (
+        record.get("checkpoint") is False
+        and record.get("seed") == TEST_SEED
+        and record.get("n_episodes") == int(given["-n"])
+        and record.get("n_envs", 1) == int(given.get("--n-envs", 1))
+        and (record.get("protocol") == "authors") == (given.get("--protocol") == "authors")
+    )
+
+
 def collect(run: Path, dest: Path) -> float:
     """Copy the run's small files to ``dest`` (the monitor gzipped, reproducibly); its final team reward."""
     dest.mkdir(parents=True, exist_ok=True)
-    for name in (
-        "config.yml",
-        "evaluations.csv",
-        "evaluations.npz",
-        "final_evaluation.json",
-        "final_evaluation_authors.json",
-    ):
+    for name in ("config.yml", "evaluations.csv", "evaluations.npz", "final_evaluation_authors.json"):
         if (run / name).is_file():
             shutil.copyfile(run / name, dest / name)
     for monitor in sorted(run.glob("*monitor.csv")):
         (dest / f"{monitor.name}.gz").write_bytes(gzip.compress(monitor.read_bytes(), 9, mtime=0))
+    # Last, and whole or not at all: its presence marks the cell collected.
+    partial = dest / "final_evaluation.json.partial"
+    shutil.copyfile(run / "final_evaluation.json", partial)
+    os.replace(partial, dest / "final_evaluation.json")
     final = json.loads((dest / "final_evaluation.json").read_text())
     return round(float(final["metrics"]["reward"]["mean"]), 2)
 
 
 def commit(dest: Path, message: str) -> None:
-    """Commit ``dest`` alone; other commits of this checkout wait on the same lock, and it on theirs."""
+    """Commit ``dest`` alone, if it holds anything uncommitted; other commits of this checkout wait
+    on the same lock, and it on theirs. A failure is one line on stderr: the cell stays collected
+    and the next ``run --commit`` commits it."""
     git = ["git", "-C", str(dest)]
-    git_dir = subprocess.run(
-        [*git, "rev-parse", "--absolute-git-dir"], capture_output=True, text=True, check=True
-    )
-    with FileLock(Path(git_dir.stdout.strip()) / "reproduction.lock"):
-        subprocess.run([*git, "add", "--", "."], check=True)
-        subprocess.run([*git, "commit", "-q", "-m", message, "--", "."], check=True)
+    try:
+        git_dir = subprocess.run(
+            [*git, "rev-parse", "--absolute-git-dir"], capture_output=True, text=True, check=True
+        )
+        with FileLock(Path(git_dir.stdout.strip()) / "reproduction.lock"):
+            status = subprocess.run(
+                [*git, "status", "--porcelain", "--", "."], capture_output=True, text=True, check=True
+            )
+            if status.stdout.strip():
+                subprocess.run([*git, "add", "--", "."], capture_output=True, text=True, check=True)
+                subprocess.run(
+                    [*git, "commit", "-q", "-m", message, "--", "."],
+                    capture_output=True,
+                    text=True,
+                    check=True,
+                )
+    except subprocess.CalledProcessError as exc:
+        reason = " ".join((exc.stderr or exc.stdout or "").split())[:300] or f"exit {exc.returncode}"
+        print(
+            f"campaign: git could not commit {os.path.relpath(dest)} ({reason}); run again with --commit, or commit it yourself",
+            file=sys.stderr,
+        )
 
 
 def run_study(study: Study, cells: Sequence[Cell], jobs: int, do_commit: bool, command: str) -> int:
     """Train, evaluate and collect ``cells`` (those not collected yet); 0 when all are collected."""
+    if do_commit:  # collected by an earlier run whose commit did not happen (interrupted, git failed)
+        for cell in cells:
+            if cell not in study.left([cell]):
+                commit(study.dest(cell), f"Campaign {study.path.stem}: {cell}")
     todo = study.left(cells)
     if not todo:
         print(f"campaign: all {len(cells)} cells collected in {study.out}")

@@ -57,7 +57,8 @@ one() {  # <scenario>:<variant>:<seed>
       -f "$dir" --eval-freq "$freq" --eval-episodes "$episodes" --no-progress --verbose 1 --log-interval 10 \
       --hyperparams "${common[@]}" "${extra[@]}" > "$log" 2>&1
   fi
-  run=$(grep -o '^[^ ]*: trained [0-9]* env steps' "$log" | tail -1 | cut -d: -f1)
+  # The run of this seed, found by its config (a training log names the folder where it was trained).
+  run=$(dirname "$(grep -l "^seed: $seed\$" "$dir/$algo"/*/config.yml | head -1)")
   [ -f "$run/final_evaluation.json" ] ||
     OMP_NUM_THREADS=1 nice -n 10 $SB3MQF evaluate "$run" -n "$final" >> "$log" 2>&1
   [ -f "$run/returns.json" ] || OMP_NUM_THREADS=1 nice -n 10 "$PY" experiments/qmix_diagnosis.py measure "$run" >> "$log" 2>&1

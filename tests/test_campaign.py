@@ -109,6 +109,26 @@ def test_the_cells_interleave_seeds_across_arms_and_collected_ones_are_left_out(
             "out: r\nlogs: l\nlines: [{env: E, budget: 10, seeds: 1, arms: [mqf], hyperparams: [tau]}]\n",
             "KEY:VALUE",
         ),
+        (
+            "out: r\nlogs: l\narms: [x]\nlines: [{env: E, budget: 10, seeds: 1, arms: [mqf]}]\n",
+            "arms: expected a mapping",
+        ),
+        (
+            "out: r\nlogs: l\nlines: [{env: E, budget: 10, seeds: 1, arms: [mfq]}]\n",
+            "line 1: mfq: neither an arm",
+        ),
+        (
+            "out: r\nlogs: l\nlines: [{env: E, budget: 10, seeds: 1, arms: [mqf], final_episodes: 0}]\n",
+            "final_episodes must be",
+        ),
+        (
+            "out: r\nlogs: l\nlines: [{env: E, budget: 10, seeds: 1, arms: [mqf], authors_protocol: 1}]\n",
+            "true or false",
+        ),
+        (
+            "out: r\nlogs: l\nlines: [{env: E, budget: 10, seeds: 2, arms: [mqf]}, {env: E, budget: 20, seeds: 1, arms: [mqf]}]\n",
+            "line 2: mqf on E, seed 0 is a cell of an earlier line too",
+        ),
     ],
 )
 def test_a_bad_study_is_one_line_naming_the_file_and_entry(tmp_path, capsys, text, fragment):
@@ -125,6 +145,42 @@ def test_an_unknown_tier_or_arm_is_refused(tmp_path, monkeypatch, capsys):
     (tmp_path / "study.yml").write_text(STUDY)
     assert campaign.main(["list", "study.yml", "--arms", "huber"]) == 2
     assert "no arm huber (it has mqf, mse)" in capsys.readouterr().err
+    assert campaign.main(["list", "study.yml", "--only", "LandmarkCapture-5A5L-v0"]) == 2
+    assert f"no env LandmarkCapture-5A5L-v0 (it has {ENV})" in capsys.readouterr().err
+    assert campaign.main(["list", "study.yml", "--seeds", "2"]) == 2
+    assert "no seed 2 (it has 0, 1)" in capsys.readouterr().err
+
+
+def test_out_and_logs_are_the_repository_s_folders_wherever_the_command_runs(tmp_path, monkeypatch):
+    (tmp_path / ".git").mkdir()
+    (tmp_path / "experiments").mkdir()
+    (tmp_path / "experiments/study.yml").write_text(STUDY)
+    monkeypatch.chdir(tmp_path / "experiments")
+    study = campaign.load_study("study.yml")
+    assert study.out == tmp_path / "results/tiny" and study.logs == tmp_path / "logs/tiny"
+
+
+def test_an_earlier_evaluation_of_another_protocol_is_not_taken_for_the_final_one(tmp_path):
+    """A checkpoint's evaluation, or one with other episodes, copies, seed or protocol, left in the
+    run folder by an earlier ``evaluate``, is measured again."""
+    final = {"checkpoint": False, "seed": 1000, "n_episodes": 4, "n_envs": 2, "protocol": "starts"}
+    options = ["-n", "4", "--n-envs", "2"]
+    path = tmp_path / "final_evaluation.json"
+    path.write_text(json.dumps(final))
+    assert campaign._measured_as(path, options)
+    for change in (
+        {"checkpoint": True},
+        {"seed": 0},
+        {"n_episodes": 10},
+        {"n_envs": 1},
+        {"protocol": "authors"},
+    ):
+        path.write_text(json.dumps({**final, **change}))
+        assert not campaign._measured_as(path, options), change
+    path.write_text(json.dumps({**final, "n_episodes": 10, "n_envs": 1, "protocol": "authors"}))
+    assert campaign._measured_as(path, ["--protocol", "authors", "-n", "10"])
+    path.write_text("{not json")
+    assert not campaign._measured_as(path, options)
 
 
 @pytest.fixture
