@@ -15,13 +15,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import ray  # the dev install has it (scripts/setup.sh: [dev,distributed])
 from test_zoo import ENV, TINY
 
 from sb3_mqf.zoo.build import prepare
 from sb3_mqf.zoo.cli import main as sb3_mqf
 from sb3_mqf.zoo.hyperparams import load_entry
-
-ray = pytest.importorskip("ray")
 
 ROOT = Path(__file__).resolve().parents[1]
 _spec = importlib.util.spec_from_file_location("campaign", ROOT / "experiments/campaign.py")
