@@ -1,4 +1,5 @@
 import os
+import secrets
 
 import pytest
 import torch
@@ -11,3 +12,20 @@ os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 @pytest.fixture(autouse=True)
 def _seed_torch():
     torch.manual_seed(0)
+
+
+@pytest.fixture(scope="session")
+def ray_environment():
+    """Ray on loopback only, with one auth token for the whole session (Ray keeps the first token a
+    process used, so a second one would lock later tests out), nothing written to ~/.ray, no usage
+    stats, and workers at the tests' priority rather than 15 below it."""
+    import ray  # the dev install has it (scripts/setup.sh: [dev,distributed])
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("RAY_USAGE_STATS_ENABLED", "0")
+        mp.setenv("RAY_worker_niceness", "0")
+        mp.setenv("RAY_AUTH_TOKEN", secrets.token_hex(32))
+        # 127.0.0.1 stays 127.0.0.1 (Ray replaces it by the host's address, where nothing listens):
+        # the variable for the head node's processes, the constant it set for this process's Ray.
+        mp.setenv("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+        mp.setattr(ray._private.ray_constants, "ENABLE_RAY_CLUSTER", False)
+        yield

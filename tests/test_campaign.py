@@ -183,15 +183,8 @@ def test_an_earlier_evaluation_of_another_protocol_is_not_taken_for_the_final_on
 
 
 @pytest.fixture
-def ray_session(monkeypatch):
-    """A local Ray of 2 CPUs on loopback, with a short folder for its sockets."""
-    import secrets
-
-    monkeypatch.setenv("RAY_USAGE_STATS_ENABLED", "0")
-    monkeypatch.setenv("RAY_worker_niceness", "0")
-    monkeypatch.setenv("RAY_AUTH_TOKEN", secrets.token_hex(32))
-    monkeypatch.setenv("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
-    monkeypatch.setattr(ray._private.ray_constants, "ENABLE_RAY_CLUSTER", False)
+def ray_session(ray_environment):
+    """A local Ray of 2 CPUs in the session's Ray environment, with a short folder for its sockets."""
     temp = Path(tempfile.mkdtemp(prefix="sbc", dir="/tmp"))
     ray.init(
         num_cpus=2,

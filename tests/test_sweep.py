@@ -10,7 +10,6 @@ repeats nothing.
 from __future__ import annotations
 
 import os
-import secrets
 import shutil
 import signal
 import socket
@@ -55,17 +54,8 @@ RAY_BIN = Path(sys.executable).with_name("ray")
 
 
 @pytest.fixture(scope="module", autouse=True)
-def _ray_environment():
-    """Ray on loopback only, a token of this module's (nothing written to ~/.ray), no usage stats."""
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("RAY_USAGE_STATS_ENABLED", "0")
-        mp.setenv("RAY_worker_niceness", "0")  # workers at the tests' priority, not 15 below it
-        mp.setenv("RAY_AUTH_TOKEN", secrets.token_hex(32))
-        # 127.0.0.1 stays 127.0.0.1 (Ray replaces it by the host's address, where nothing listens):
-        # the variable for the head node's processes, the constant it set for this process's Ray.
-        mp.setenv("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
-        mp.setattr(ray._private.ray_constants, "ENABLE_RAY_CLUSTER", False)
-        yield
+def _ray_environment(ray_environment):
+    """Every test of this module runs in the session's Ray environment (conftest.py)."""
 
 
 @pytest.fixture
