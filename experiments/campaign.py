@@ -339,20 +339,23 @@ def commit(dest: Path, message: str) -> None:
 
 def run_study(study: Study, cells: Sequence[Cell], jobs: int, do_commit: bool, command: str) -> int:
     """Train, evaluate and collect ``cells`` (those not collected yet); 0 when all are collected."""
+    todo = study.left(cells)
     if do_commit:  # collected by an earlier run whose commit did not happen (interrupted, git failed)
         for cell in cells:
-            if cell not in study.left([cell]):
+            if cell not in todo:
                 commit(study.dest(cell), f"Campaign {study.path.stem}: {cell}")
-    todo = study.left(cells)
     if not todo:
         print(f"campaign: all {len(cells)} cells collected in {study.out}")
         return 0
-    calls, cell_of = {}, {}
-    for cell in todo:  # every cell is checked before any folder is created
-        overrides = [*cell.hyperparams, *cell.arm.hyperparams] or None
-        hyperparams, conf = prepare(cell.arm.algo, cell.env, overrides, None, cell.budget, None)
-        check_buildable(cell.arm.algo, cell.env, hyperparams, "cpu")
-        cell_of[cell] = hyperparams, conf
+    calls, cell_of, prepared = {}, {}, {}
+    for cell in todo:  # every arm is checked, once for all its seeds, before any folder is created
+        key = (cell.arm, cell.env, cell.budget, cell.hyperparams)
+        if key not in prepared:
+            overrides = [*cell.hyperparams, *cell.arm.hyperparams] or None
+            hyperparams, conf = prepare(cell.arm.algo, cell.env, overrides, None, cell.budget, None)
+            check_buildable(cell.arm.algo, cell.env, hyperparams, "cpu")
+            prepared[key] = hyperparams, conf
+        cell_of[cell] = prepared[key]
     kept: list[str] = []  # failed for good: status failed, why in config.yml and traceback.txt
     for cell, (hyperparams, conf) in cell_of.items():
         protocol = dict(cell.protocol)
