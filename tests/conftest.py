@@ -1,5 +1,9 @@
 import os
 import secrets
+import shutil
+import sys
+import tempfile
+from pathlib import Path
 
 import pytest
 import torch
@@ -7,6 +11,8 @@ import torch
 # Tests are small: one thread avoids oversubscribing the CI machine's two cores.
 torch.set_num_threads(1)
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+# The scripts of experiments/ (not a package) import as modules: `import campaign`.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
 
 
 @pytest.fixture(autouse=True)
@@ -20,6 +26,7 @@ def ray_environment():
     process used, so a second one would lock later tests out), nothing written to ~/.ray, no usage
     stats, and workers at the tests' priority rather than 15 below it."""
     import ray  # the dev install has it (scripts/setup.sh: [dev,distributed])
+
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("RAY_USAGE_STATS_ENABLED", "0")
         mp.setenv("RAY_worker_niceness", "0")
@@ -29,3 +36,22 @@ def ray_environment():
         mp.setenv("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
         mp.setattr(ray._private.ray_constants, "ENABLE_RAY_CLUSTER", False)
         yield
+
+
+@pytest.fixture
+def local_ray(ray_environment):
+    """A local Ray of 2 CPUs in the session's Ray environment, with a short folder for its sockets
+    (their paths must stay under 108 characters)."""
+    import ray
+
+    temp = Path(tempfile.mkdtemp(prefix="sbr", dir="/tmp"))
+    ray.init(
+        num_cpus=2,
+        object_store_memory=80 * 2**20,
+        include_dashboard=False,
+        log_to_driver=False,
+        _temp_dir=str(temp),
+    )
+    yield
+    ray.shutdown()
+    shutil.rmtree(temp, ignore_errors=True)

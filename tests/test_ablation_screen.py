@@ -4,11 +4,10 @@ committed ones and read back as their levels, and the fit recovers known main ef
 
 from __future__ import annotations
 
-import importlib.util
 import shutil
-import sys
 from pathlib import Path
 
+import ablation_screen as screen
 import numpy as np
 import pytest
 
@@ -16,11 +15,6 @@ from sb3_mqf.zoo.build import prepare
 from sb3_mqf.zoo.errors import ZooError
 
 ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("ablation_screen", ROOT / "experiments/ablation_screen.py")
-assert _spec is not None and _spec.loader is not None
-screen = importlib.util.module_from_spec(_spec)
-sys.modules["ablation_screen"] = screen
-_spec.loader.exec_module(screen)
 ENV = "LandmarkCapture-5A5L-v0"
 
 

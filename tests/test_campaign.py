@@ -5,17 +5,13 @@ campaign cell trains exactly what ``sb3-mqf train`` trains."""
 from __future__ import annotations
 
 import gzip
-import importlib.util
 import json
-import shutil
 import subprocess
-import sys
-import tempfile
 from pathlib import Path
 
+import campaign
 import numpy as np
 import pytest
-import ray  # the dev install has it (scripts/setup.sh: [dev,distributed])
 from test_zoo import ENV, TINY
 
 from sb3_mqf.zoo.build import prepare
@@ -23,11 +19,6 @@ from sb3_mqf.zoo.cli import main as sb3_mqf
 from sb3_mqf.zoo.hyperparams import load_entry
 
 ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("campaign", ROOT / "experiments/campaign.py")
-assert _spec is not None and _spec.loader is not None
-campaign = importlib.util.module_from_spec(_spec)
-sys.modules["campaign"] = campaign
-_spec.loader.exec_module(campaign)
 
 BUDGET = 200
 STUDY = f"""
@@ -182,28 +173,12 @@ def test_an_earlier_evaluation_of_another_protocol_is_not_taken_for_the_final_on
     assert not campaign._measured_as(path, options)
 
 
-@pytest.fixture
-def ray_session(ray_environment):
-    """A local Ray of 2 CPUs in the session's Ray environment, with a short folder for its sockets."""
-    temp = Path(tempfile.mkdtemp(prefix="sbc", dir="/tmp"))
-    ray.init(
-        num_cpus=2,
-        object_store_memory=80 * 2**20,
-        include_dashboard=False,
-        log_to_driver=False,
-        _temp_dir=str(temp),
-    )
-    yield
-    ray.shutdown()
-    shutil.rmtree(temp, ignore_errors=True)
-
-
 def _git(repo: Path, *args: str) -> str:
     return subprocess.run(["git", "-C", str(repo), *args], capture_output=True, text=True, check=True).stdout
 
 
 def test_a_study_runs_collects_and_commits_each_cell_and_trains_what_train_trains(
-    tmp_path, monkeypatch, capsys, ray_session
+    tmp_path, monkeypatch, capsys, local_ray
 ):
     monkeypatch.chdir(tmp_path)
     _git(tmp_path, "init", "-q")

@@ -2,19 +2,14 @@
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
+import landmark_cover
 import numpy as np
 
 from sb3_mqf.envs import make_env
 from sb3_mqf.zoo.cli import main
 from sb3_mqf.zoo.evaluate import evaluate_run
-
-ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("landmark_cover", ROOT / "experiments/landmark_cover.py")
-landmark_cover = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(landmark_cover)
 
 
 def test_distances_from_observations_are_the_worlds():

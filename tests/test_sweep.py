@@ -140,39 +140,29 @@ def test_unreachable_address_is_one_line(tmp_path, capsys):
     assert not (tmp_path / "logs").exists()  # no run folder queued for a cluster that is not there
 
 
-def test_sweep_on_a_local_ray_resumes_an_unfinished_run_when_relaunched(tmp_path, short_tmp, capsys):
+def test_sweep_on_a_local_ray_resumes_an_unfinished_run_when_relaunched(tmp_path, local_ray, capsys):
     logs = tmp_path / "logs"
     marker = tmp_path / "killed"
-    ray.init(
-        num_cpus=2,
-        object_store_memory=80 * 2**20,
-        include_dashboard=False,
-        log_to_driver=False,
-        _temp_dir=str(short_tmp),
-    )
-    try:
-        # No retries: the killed run stays unfinished and the sweep says so.
-        code = main([*SWEEP, "-f", str(logs), "--max-retries", "0"], callbacks=[_killer(logs, marker)])
-        out = capsys.readouterr()
-        killed = Path(marker.read_text())
-        assert code == 1
-        assert out.out.count("done: ") == 3 and out.out.count("failed: ") == 1
-        assert "failed: mqf" in out.out or "failed: iqf" in out.out
-        assert str(killed) in out.out
-        assert "1 of 4 runs did not finish" in out.err
-        config = yaml.safe_load((killed / "config.yml").read_text())
-        assert config["status"] == "running" and (killed / "checkpoint.zip").is_file()
+    # No retries: the killed run stays unfinished and the sweep says so.
+    code = main([*SWEEP, "-f", str(logs), "--max-retries", "0"], callbacks=[_killer(logs, marker)])
+    out = capsys.readouterr()
+    killed = Path(marker.read_text())
+    assert code == 1
+    assert out.out.count("done: ") == 3 and out.out.count("failed: ") == 1
+    assert "failed: mqf" in out.out or "failed: iqf" in out.out
+    assert str(killed) in out.out
+    assert "1 of 4 runs did not finish" in out.err
+    config = yaml.safe_load((killed / "config.yml").read_text())
+    assert config["status"] == "running" and (killed / "checkpoint.zip").is_file()
 
-        # The same sweep again: only that run, resumed from its checkpoint, in its own folder.
-        assert main([*SWEEP, "-f", str(logs)]) == 0
-        out = capsys.readouterr().out
-        assert "sweep: 3 of 4 runs complete, 1 submitted" in out
-        assert f"{killed}, {BUDGET} env steps" in out and "resumed from its checkpoint" in out
-        _check_converged(logs, killed)
+    # The same sweep again: only that run, resumed from its checkpoint, in its own folder.
+    assert main([*SWEEP, "-f", str(logs)]) == 0
+    out = capsys.readouterr().out
+    assert "sweep: 3 of 4 runs complete, 1 submitted" in out
+    assert f"{killed}, {BUDGET} env steps" in out and "resumed from its checkpoint" in out
+    _check_converged(logs, killed)
 
-        _rerun_repeats_nothing(logs, [], capsys)
-    finally:
-        ray.shutdown()
+    _rerun_repeats_nothing(logs, [], capsys)
 
 
 def _free_port() -> int:
