@@ -435,7 +435,7 @@ def _run_calls(
     if __name__ != "__main__":  # imported (tests, ablation_screen): workers cannot import this file
         ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
     print(f"campaign: {collected} of {total} cells collected, {len(calls)} to run, {jobs} at a time")
-    started = connect(ray, None, jobs, user_modules([cell.env for cell in calls]))
+    started = connect(ray, None, jobs, user_modules([cell.env for cell in calls]), "campaign")
     try:
         for cell, result in run_tasks(ray, train_and_evaluate, calls, max_retries=3):
             run_dir = calls[cell][0]

@@ -20,6 +20,27 @@ def _seed_torch():
     torch.manual_seed(0)
 
 
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory, request) -> Path:
+    """One tiny complete run of the test module's ``TINY_RUN`` (``sb3-mqf train`` arguments), trained
+    once per module; tests that write to it take a copy (``run``)."""
+    from sb3_mqf.zoo.cli import main
+
+    argv = request.module.TINY_RUN
+    logs = tmp_path_factory.mktemp("logs")
+    assert main([*argv, "-f", str(logs)]) == 0
+    return logs / argv[argv.index("--algo") + 1] / f"{argv[argv.index('--env') + 1]}_1"
+
+
+@pytest.fixture
+def run(trained, tmp_path, monkeypatch) -> Path:
+    """A copy of ``trained`` under this test's folder, which is also the working directory."""
+    copy = tmp_path / "logs" / trained.parent.name / trained.name
+    shutil.copytree(trained, copy)
+    monkeypatch.chdir(tmp_path)
+    return copy
+
+
 @pytest.fixture(scope="session")
 def ray_environment():
     """Ray on loopback only, with one auth token for the whole session (Ray keeps the first token a

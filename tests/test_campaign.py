@@ -12,7 +12,7 @@ from pathlib import Path
 import campaign
 import numpy as np
 import pytest
-from test_zoo import ENV, TINY
+from test_zoo import ENV, TINY, TRAIN
 
 from sb3_mqf.zoo.build import prepare
 from sb3_mqf.zoo.cli import main as sb3_mqf
@@ -219,30 +219,8 @@ def test_a_study_runs_collects_and_commits_each_cell_and_trains_what_train_train
 
     # The same cell through `sb3-mqf train` and `sb3-mqf evaluate`, as the campaign's shell runner did.
     run = tmp_path / "train/mqf" / f"{ENV}_1"
-    common = ["--eval-freq", "100", "--eval-episodes", "2", "--no-progress", "--verbose", "0"]
-    assert (
-        sb3_mqf(
-            [
-                "train",
-                "--algo",
-                "mqf",
-                "--env",
-                ENV,
-                "-n",
-                str(BUDGET),
-                "--seed",
-                "0",
-                "-f",
-                "train",
-                "--save-freq",
-                str(BUDGET // 10),
-                *common,
-                "--hyperparams",
-                *TINY,
-            ]
-        )
-        == 0
-    )
+    argv = [*TRAIN, "-n", str(BUDGET), "--seed", "0", "-f", "train", "--save-freq", str(BUDGET // 10)]
+    assert sb3_mqf([*argv, "--no-progress", "--hyperparams", *TINY]) == 0
     assert sb3_mqf(["evaluate", str(run), "-n", "4", "--n-envs", "2", "--seed", "1000"]) == 0
     ours = tmp_path / "results/tiny/2a2l/mqf/seed0"
     with np.load(ours / "evaluations.npz") as a, np.load(run / "evaluations.npz") as b:
@@ -283,3 +261,15 @@ def test_a_failed_cell_is_kept_and_named_not_run_again(tmp_path, monkeypatch, ca
     assert f"failed: {cell}: {job.run_dir}: status failed (kept, not run again)" in out
     assert "1 of 1 cells did not finish" in err and "fix the cause and move the folder away" in err
     assert err.count("\n") == 1
+
+
+def test_a_ray_the_program_started_is_used_and_its_warning_names_the_command(local_ray, capsys):
+    """Under a Ray that an embedding program started, the runner uses it as it is and warns, in its
+    own name, that the env modules reach the workers only through that program's ``runtime_env``."""
+    import ray
+
+    from sb3_mqf.zoo.ray_tasks import connect
+
+    assert connect(ray, None, 2, ["/envs/my_env.py"], "campaign") is False
+    err = capsys.readouterr().err
+    assert err.startswith("campaign: Ray was started by this program") and "/envs/my_env.py" in err

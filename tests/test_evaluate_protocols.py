@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from test_zoo import ENV, TINY, TRAIN
 
 from sb3_mqf.common.action_sampling import ActionSampler
 from sb3_mqf.zoo import evaluate
@@ -16,47 +17,21 @@ from sb3_mqf.zoo.cli import main
 from sb3_mqf.zoo.evaluate import evaluate_episodes
 from sb3_mqf.zoo.run_folder import RunFolder, evaluation_file, load_config
 
-ENV = "LandmarkCapture-2A2L-v0"
 EPISODE_STEPS = 50  # 2A2L episodes never end early
-TRAIN = [
-    "train",
-    "--algo",
-    "mqf",
-    "--env",
-    ENV,
+#: A tiny MQF run of 300 env steps (six 2A2L episodes), the model the protocols evaluate.
+TINY_RUN = [
+    *TRAIN,
     "-n",
     "300",
     "--seed",
     "0",
     "--eval-freq",
     "150",
-    "--eval-episodes",
-    "1",
-    "--verbose",
-    "0",
     "--device",
     "cpu",
     "--hyperparams",
-    "learning_starts:100",
-    "buffer_size:2000",
-    "batch_size:32",
-    "policy_kwargs:dict(net_arch=[32, 32], n_action_samples=50)",
+    *TINY,
 ]
-
-
-@pytest.fixture(scope="module")
-def trained(tmp_path_factory) -> Path:
-    """One tiny complete MQF run, trained once for the module (tests copy it before writing to it)."""
-    logs = tmp_path_factory.mktemp("logs")
-    assert main([*TRAIN, "-f", str(logs)]) == 0
-    return logs / "mqf" / f"{ENV}_1"
-
-
-@pytest.fixture
-def run(trained, tmp_path) -> Path:
-    copy = tmp_path / "logs" / "mqf" / trained.name
-    shutil.copytree(trained, copy)
-    return copy
 
 
 @pytest.fixture

@@ -6,7 +6,6 @@ The MP4s and GIFs are read back with imageio; the live window runs on SDL's
 
 from __future__ import annotations
 
-import shutil
 import sys
 from pathlib import Path
 
@@ -14,56 +13,30 @@ import imageio
 import numpy as np
 import pytest
 from test_faults import _fails
+from test_zoo import TINY, TRAIN
 
 from sb3_mqf.zoo.cli import build_parser, main
 from sb3_mqf.zoo.evaluate import evaluate_episodes, record_episodes
 from sb3_mqf.zoo.recording import BAND_COLOUR, LiveWindow, caption, draw_caption, video_path
 from sb3_mqf.zoo.run_folder import load_config
 
-ENV = "LandmarkCapture-2A2L-v0"
 EPISODE_STEPS = 50  # 2A2L episodes never end early
 RENDER = 700  # the scenario's frames are 700 x 700
 BAND = 26  # 700 // 28 = 25, one more for an even height
-TRAIN = [
-    "train",
-    "--algo",
-    "mqf",
-    "--env",
-    ENV,
+#: A tiny MQF run of 150 env steps (three 2A2L episodes), its video-making tests' model.
+TINY_RUN = [
+    *TRAIN,
     "-n",
     "150",
     "--seed",
     "0",
     "--eval-freq",
     "150",
-    "--eval-episodes",
-    "1",
-    "--verbose",
-    "0",
     "--device",
     "cpu",
     "--hyperparams",
-    "learning_starts:50",
-    "buffer_size:1000",
-    "batch_size:16",
-    "policy_kwargs:dict(net_arch=[16], n_action_samples=16)",
+    *TINY,
 ]
-
-
-@pytest.fixture(scope="module")
-def trained(tmp_path_factory) -> Path:
-    """One tiny complete MQF run, trained once for the module (tests copy it before writing to it)."""
-    logs = tmp_path_factory.mktemp("logs")
-    assert main([*TRAIN, "-f", str(logs)]) == 0
-    return logs / "mqf" / f"{ENV}_1"
-
-
-@pytest.fixture
-def run(trained, tmp_path, monkeypatch) -> Path:
-    copy = tmp_path / "logs" / "mqf" / trained.name
-    shutil.copytree(trained, copy)
-    monkeypatch.chdir(tmp_path)
-    return copy
 
 
 def _read_video(path: Path) -> list[np.ndarray]:

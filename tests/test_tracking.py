@@ -11,6 +11,9 @@ import numpy as np
 import pytest
 import yaml
 from stable_baselines3.common.callbacks import BaseCallback
+from test_zoo import ENV
+from test_zoo import TINY as ZOO_TINY
+from test_zoo import TRAIN as ZOO_TRAIN
 
 from sb3_mqf.zoo.build import prepare
 from sb3_mqf.zoo.callbacks import check_callback_trust, make_callbacks
@@ -18,16 +21,9 @@ from sb3_mqf.zoo.cli import main
 from sb3_mqf.zoo.hyperparams import CONFIG_DIR
 from sb3_mqf.zoo.run_folder import RunFolder, load_config
 
-ENV = "LandmarkCapture-2A2L-v0"
 RUN = Path("logs/mqf") / f"{ENV}_1"
-TINY = [
-    "learning_starts:100",
-    "batch_size:32",
-    "buffer_size:2000",
-    "policy_kwargs:dict(net_arch=[16], n_action_samples=32)",
-]
-TRAIN = ["train", "--algo", "mqf", "--env", ENV, "--seed", "0", "--eval-freq", "100", "--eval-episodes", "1"]
-TRAIN += ["--log-interval", "1", "--verbose", "0"]
+TINY = [*ZOO_TINY, "learning_starts:100"]
+TRAIN = [*ZOO_TRAIN, "--seed", "0", "--eval-episodes", "1", "--log-interval", "1"]
 #: This module as the callback key names it (``module.Class``).
 HERE = __name__
 

@@ -68,9 +68,12 @@ def check_address(address: str) -> None:
         ) from None
 
 
-def connect(ray: Any, address: str | None, num_cpus: int | None, modules: list[str]) -> bool:
+def connect(
+    ray: Any, address: str | None, num_cpus: int | None, modules: list[str], what: str = "sweep"
+) -> bool:
     """Join the cluster at ``address`` or start a local Ray, shipping ``modules`` (see
-    :func:`user_modules`) to its workers; ``True`` when this call started it.
+    :func:`user_modules`) to its workers; ``True`` when this call started it. ``what`` names the
+    command in its warning.
 
     A Ray already initialised in this process (an embedding program, the tests) is used as it is:
     Ray ships local modules only from ``ray.init``, so that program's ``runtime_env`` must hold them.
@@ -78,7 +81,7 @@ def connect(ray: Any, address: str | None, num_cpus: int | None, modules: list[s
     if ray.is_initialized():
         if modules:
             print(
-                f"sweep: Ray was started by this program; its workers import {', '.join(modules)} only if "
+                f"{what}: Ray was started by this program; its workers import {', '.join(modules)} only if "
                 "its ray.init(runtime_env={'py_modules': [...]}) or PYTHONPATH holds them",
                 file=sys.stderr,
             )
