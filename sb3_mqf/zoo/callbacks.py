@@ -8,7 +8,8 @@ layout, and the team reward plus the scenario's metrics (``success``,
 ``evaluations.npz``, ``evaluations.csv`` and the SB3 logger (TensorBoard with
 ``-tb``) under ``eval/``. :class:`AtomicCheckpointCallback` saves with
 :meth:`~sb3_mqf.zoo.run_folder.RunFolder.save_checkpoint`, so a run killed mid-write
-keeps its previous checkpoint intact (the monitor files' callback is in
+keeps its previous checkpoint intact; :class:`TrialEvalCallback` reports each evaluation of an
+``sb3-mqf optimize`` trial to Optuna (the monitor files' callback is in
 :mod:`~sb3_mqf.zoo.monitors`; the evaluation episodes are played by
 :func:`~sb3_mqf.zoo.evaluations.collect_episodes`). :func:`make_callbacks` builds
 the user's callbacks of rl-zoo's ``callback`` YAML key, which a run trains with
@@ -41,6 +42,8 @@ __all__ = [
     "TRUSTED_CALLBACK_PACKAGES",
     "AtomicCheckpointCallback",
     "GreedyEvalCallback",
+    "MetricMissingError",
+    "TrialEvalCallback",
     "callback_entries",
     "check_callback_trust",
     "make_callbacks",
@@ -183,6 +186,49 @@ class AtomicCheckpointCallback(BaseCallback):
             while self._next <= self.num_timesteps:
                 self._next += self.save_freq_sb3
         return True
+
+
+class MetricMissingError(ZooError):
+    """``--metric`` is not among the evaluation's metrics: the whole search stops, not one trial."""
+
+
+class TrialEvalCallback(GreedyEvalCallback):
+    """:class:`GreedyEvalCallback` that reports each evaluation to an Optuna trial and stops a pruned one.
+
+    Evaluations are reported at environment steps, so that trials of any number of agents and
+    copies share the pruner's steps.
+
+    :param trial: the Optuna trial
+    :param metric: ``reward`` (team reward) or a scenario metric such as ``success``
+    """
+
+    def __init__(self, trial: Any, metric: str, *args: Any, **kwargs: Any):
+        # mypy fears args reach save_best's position; callers pass four at most
+        super().__init__(*args, save_best=False, **kwargs)  # type: ignore[misc]
+        self.trial = trial
+        self.metric = metric
+        self.values: list[float] = []
+        self.pruned = False
+
+    def evaluate(self) -> dict[str, np.ndarray]:
+        episodes = super().evaluate()
+        if self.metric not in episodes:
+            names = ", ".join(k for k in episodes if k != "length")
+            raise MetricMissingError(
+                f"--metric {self.metric!r} is not measured on this env; metrics: {names}"
+            )
+        value = float(np.nanmean(episodes[self.metric]))
+        self.values.append(value)
+        self.trial.report(value, int(self.num_timesteps // self.indices_per_copy))
+        self.pruned = bool(self.trial.should_prune())
+        return episodes
+
+    def _on_step(self) -> bool:
+        return super()._on_step() and not self.pruned
+
+    def _on_training_end(self) -> None:
+        if not self.pruned:
+            super()._on_training_end()
 
 
 class _EnvStepWriter(KVWriter):

@@ -33,7 +33,7 @@ search. Every worker writes into its search folder, when it ends:
 
 This module runs the trials; the study's storage, sampler and pruner are
 :mod:`sb3_mqf.zoo.study`'s, the files :mod:`sb3_mqf.zoo.search_files`' and the
-trial's evaluation callback :mod:`sb3_mqf.zoo.trial_callback`'s.
+trial's evaluation callback :mod:`sb3_mqf.zoo.callbacks`'.
 """
 
 from __future__ import annotations
@@ -50,6 +50,7 @@ import numpy as np
 
 from sb3_mqf.zoo.algos import get_algo
 from sb3_mqf.zoo.build import EVAL_SEED_OFFSET, build_model, make_envs, memory_error, prepare
+from sb3_mqf.zoo.callbacks import MetricMissingError, TrialEvalCallback
 from sb3_mqf.zoo.errors import ZooError, one_line
 from sb3_mqf.zoo.evaluations import collect_episodes
 from sb3_mqf.zoo.hyperparams import parse_overrides, validate_keys
@@ -76,7 +77,6 @@ from sb3_mqf.zoo.study import (
     open_storage,
     storage_lock_folder,
 )
-from sb3_mqf.zoo.trial_callback import MetricMissingError, TrialEvalCallback
 
 # PRUNERS and SAMPLERS are the choices of the command line's --pruner and --sampler.
 __all__ = ["PRUNERS", "SAMPLERS", "TRIAL_FILE", "Search", "optimize_command", "run_search"]
