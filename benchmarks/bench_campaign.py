@@ -27,7 +27,7 @@ import warnings
 import torch as th
 
 from sb3_mqf.common.utils import indices_per_copy
-from sb3_mqf.zoo.build import build_model, make_env, prepare
+from sb3_mqf.zoo.build import build_model, build_vec_env, prepare
 
 warnings.filterwarnings("ignore", message="learning_starts=")
 
@@ -36,7 +36,7 @@ def build(algo: str, env_id: str, seed: int, overrides: list[str]) -> tuple[obje
     """The model of ``sb3-mqf train --algo algo --env env_id``, its warm-up in SB3 timesteps and
     the SB3 timesteps of one environment step (one step of one copy: ``n_agents`` on the agents layout)."""
     hyperparams, _ = prepare(algo, env_id, overrides or None)
-    venv = make_env(algo, env_id, hyperparams, int(hyperparams.get("n_envs", 1)), seed)
+    venv = build_vec_env(algo, env_id, hyperparams, int(hyperparams.get("n_envs", 1)), seed)
     model = build_model(algo, hyperparams, venv, seed)
     per_env_step = indices_per_copy(venv)
     return model, int(hyperparams.get("learning_starts", 0)) * per_env_step, per_env_step

@@ -21,7 +21,7 @@ import warnings
 import torch as th
 
 from sb3_mqf.common.utils import indices_per_copy
-from sb3_mqf.zoo.build import build_model, make_env, prepare
+from sb3_mqf.zoo.build import build_model, build_vec_env, prepare
 
 warnings.filterwarnings("ignore", message="learning_starts=")
 
@@ -40,7 +40,7 @@ def fingerprint(algo: str, env_id: str, steps: int, learning_starts: int, n_envs
     hyperparams, _ = prepare(
         algo, env_id, [f"learning_starts:{learning_starts}", f"n_envs:{n_envs}"], n_timesteps=steps
     )
-    venv = make_env(algo, env_id, hyperparams, n_envs, seed)
+    venv = build_vec_env(algo, env_id, hyperparams, n_envs, seed)
     model = build_model(algo, hyperparams, venv, seed)
     model.learn(steps * indices_per_copy(venv))
     weights = b"".join(p.detach().cpu().numpy().tobytes() for p in model.policy.parameters())

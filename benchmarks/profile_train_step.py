@@ -25,7 +25,7 @@ from collections.abc import Callable
 import torch as th
 from torch.profiler import ProfilerActivity, profile
 
-from sb3_mqf.zoo.build import build_model, make_env, prepare
+from sb3_mqf.zoo.build import build_model, build_vec_env, prepare
 
 warnings.filterwarnings("ignore", message="learning_starts=")
 
@@ -51,7 +51,7 @@ def main() -> None:
     args = parser.parse_args()
     th.set_num_threads(1)
     hyperparams, _ = prepare(args.algo, args.env, [f"learning_starts:{args.warmup}"])
-    venv = make_env(args.algo, args.env, hyperparams, 1, 0)
+    venv = build_vec_env(args.algo, args.env, hyperparams, 1, 0)
     model = build_model(args.algo, hyperparams, venv, 0)
     model.learn((args.warmup + 1) * venv.num_envs)
 

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from sb3_mqf.envs.landmark_capture import max_matching_size
-from sb3_mqf.zoo.build import env_layout, make_env
+from sb3_mqf.zoo.build import build_vec_env, env_layout
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.evaluate import load_model
 from sb3_mqf.zoo.evaluations import collect_episodes
@@ -60,7 +60,7 @@ def cover(run: Path, episodes: int, seed: int, copies: int) -> dict[str, float]:
         raise ZooError(
             f"{run}: algo {config['algo']!r} has the {layout!r} layout; give runs of a per-agent one"
         )
-    env = make_env(config["algo"], config["env"], config["hyperparams"], copies, seed)
+    env = build_vec_env(config["algo"], config["env"], config["hyperparams"], copies, seed)
     ends: list[tuple[int, int, bool]] = []
 
     def record(infos: list[dict[str, Any]]) -> None:

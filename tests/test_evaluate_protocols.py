@@ -54,7 +54,7 @@ def env_copies(monkeypatch) -> list[dict]:
     """Every env ``evaluate`` builds: ``n_envs``, the ``seed`` it is built with, its first observation
     (``first``) and the actions played on it (``actions``)."""
     calls: list[dict] = []
-    original = evaluate.make_env
+    original = evaluate.build_vec_env
 
     def recorded(algo, env_id, hyperparams, n_envs, seed, *args, **kwargs):
         env = original(algo, env_id, hyperparams, n_envs, seed, *args, **kwargs)
@@ -75,16 +75,16 @@ def env_copies(monkeypatch) -> list[dict]:
         env.reset, env.step = recorded_reset, recorded_step
         return env
 
-    monkeypatch.setattr(evaluate, "make_env", recorded)
+    monkeypatch.setattr(evaluate, "build_vec_env", recorded)
     return calls
 
 
 def _first_observation(run: Path, n_envs: int, seed: int) -> np.ndarray:
-    from sb3_mqf.zoo.build import make_env
+    from sb3_mqf.zoo.build import build_vec_env
     from sb3_mqf.zoo.run_folder import load_config
 
     config = load_config(run)
-    env = make_env(config["algo"], config["env"], config["hyperparams"], n_envs, seed)
+    env = build_vec_env(config["algo"], config["env"], config["hyperparams"], n_envs, seed)
     try:
         return env.reset()
     finally:

@@ -358,10 +358,10 @@ def test_replay_buffer_keeps_the_filled_rows_and_resumes_exactly(interrupted, ru
 
 
 def test_full_replay_buffer_round_trip(tmp_path):
-    from sb3_mqf.zoo.build import build_model, make_envs, prepare
+    from sb3_mqf.zoo.build import build_model, build_vec_envs, prepare
 
     hyperparams, _ = prepare("mqf", ENV, [*TINY, "buffer_size:100"])
-    venv, eval_env = make_envs("mqf", ENV, hyperparams, seed=0)
+    venv, eval_env = build_vec_envs("mqf", ENV, hyperparams, seed=0)
     try:
         a, b = (build_model("mqf", hyperparams, venv, seed=0, device="cpu") for _ in range(2))
     finally:

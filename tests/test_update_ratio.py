@@ -7,7 +7,7 @@ import warnings
 import pytest
 
 from sb3_mqf.common.utils import indices_per_copy
-from sb3_mqf.zoo.build import build_model, make_env, prepare
+from sb3_mqf.zoo.build import build_model, build_vec_env, prepare
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.hyperparams import updates_per_vec_step
 
@@ -53,7 +53,7 @@ def test_gradient_steps_per_env_step_do_not_depend_on_copies(algo, env_id, train
         n_timesteps=steps,
     )
     hyperparams["policy_kwargs"] = "dict(net_arch=[8], n_action_samples=10)"
-    venv = make_env(algo, env_id, hyperparams, n_envs, 0)
+    venv = build_vec_env(algo, env_id, hyperparams, n_envs, 0)
     model = build_model(algo, hyperparams, venv, 0)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -18,7 +18,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from sb3_mqf.common.utils import indices_per_copy
 from sb3_mqf.zoo import random_policy
 from sb3_mqf.zoo.algos import ALGOS
-from sb3_mqf.zoo.build import build_model, make_envs, prepare
+from sb3_mqf.zoo.build import build_model, build_vec_envs, prepare
 from sb3_mqf.zoo.cli import main
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.hyperparams import CONFIG_DIR, parse_overrides, to_sb3_timesteps
@@ -91,7 +91,7 @@ def test_yaml_entry_builds_model_and_env(algo, env_id):
     if env_id == "default":  # the entry of envs the file does not list
         env_id, env_kwargs = UNLISTED["single" if algo == "qf" else "multi"]
     hyperparams, _ = prepare(algo, env_id, ["buffer_size:1000"], env_kwargs=env_kwargs)
-    venv, eval_env = make_envs(algo, env_id, hyperparams, seed=0)
+    venv, eval_env = build_vec_envs(algo, env_id, hyperparams, seed=0)
     try:
         model = build_model(algo, hyperparams, venv, seed=0, device="cpu")
         factor = indices_per_copy(venv)
@@ -207,7 +207,7 @@ def test_counting_convention_and_lin_schedule():
         "save_freq": None,
     }
     hyperparams, _ = prepare("mqf", ENV, ["learning_rate:lin_1e-3", "buffer_size:100", "batch_size:32"])
-    venv, eval_env = make_envs("mqf", ENV, hyperparams, seed=0)
+    venv, eval_env = build_vec_envs("mqf", ENV, hyperparams, seed=0)
     model = build_model("mqf", hyperparams, venv, seed=0, device="cpu")
     assert model.lr_schedule(1.0) == pytest.approx(1e-3) and model.lr_schedule(0.5) == pytest.approx(5e-4)
     venv.close()

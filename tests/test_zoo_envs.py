@@ -12,7 +12,7 @@ import yaml
 from test_faults import _fails
 from test_zoo import ENV, TINY, TRAIN, _InterruptAt
 
-from sb3_mqf.zoo.build import build_model, make_envs, prepare
+from sb3_mqf.zoo.build import build_model, build_vec_envs, prepare
 from sb3_mqf.zoo.checkpoints import checkpoint_steps
 from sb3_mqf.zoo.cli import main
 from sb3_mqf.zoo.hyperparams import rebudget
@@ -188,7 +188,7 @@ def test_resume_restores_the_best_evaluation_so_far(tmp_path, monkeypatch):
 
 
 def _model(hyperparams):
-    venv, eval_env = make_envs("mqf", ENV, hyperparams, seed=0)
+    venv, eval_env = build_vec_envs("mqf", ENV, hyperparams, seed=0)
     eval_env.close()
     model = build_model("mqf", hyperparams, venv, seed=0, device="cpu")
     venv.close()

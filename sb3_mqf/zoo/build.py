@@ -35,12 +35,12 @@ __all__ = [
     "VEC_ENVS",
     "apply_schedules",
     "build_model",
+    "build_vec_env",
+    "build_vec_envs",
     "check_buildable",
     "check_values",
     "check_env_id",
     "env_layout",
-    "make_env",
-    "make_envs",
     "memory_error",
     "prepare",
 ]
@@ -142,7 +142,7 @@ def env_layout(algo: str) -> str:
     return "agents" if layout == "single" else layout
 
 
-def make_env(
+def build_vec_env(
     algo: str,
     env_id: str,
     hyperparams: dict[str, Any],
@@ -176,22 +176,22 @@ def make_env(
         raise ZooError(f"cannot build {env_id!r} with env_kwargs {env_kwargs}: {exc}") from None
 
 
-def make_envs(
+def build_vec_envs(
     algo: str, env_id: str, hyperparams: dict[str, Any], seed: int, vec_env: str = "dummy"
 ) -> tuple[Any, Any]:
     """The training VecEnv (``n_envs`` copies) and the evaluation VecEnv (``n_eval_envs`` copies, default
-    one, seed + 10 000; ``eval_env_kwargs`` over ``env_kwargs``), both of ``vec_env`` (:func:`make_env`).
+    one, seed + 10 000; ``eval_env_kwargs`` over ``env_kwargs``), both of ``vec_env`` (:func:`build_vec_env`).
 
     Training episodes are written to the run folder by
     :class:`~sb3_mqf.zoo.monitors.MonitorCallback`, not by ``monitor_dir``,
     so that every layout's monitor files have the scenario metrics as columns.
     """
-    venv = make_env(algo, env_id, hyperparams, int(hyperparams.get("n_envs", 1)), seed, vec_env=vec_env)
+    venv = build_vec_env(algo, env_id, hyperparams, int(hyperparams.get("n_envs", 1)), seed, vec_env=vec_env)
     eval_kwargs = {**(hyperparams.get("env_kwargs") or {}), **(hyperparams.get("eval_env_kwargs") or {})}
     eval_hyperparams = {**hyperparams, "env_kwargs": eval_kwargs}
     n_copies = int(hyperparams.get("n_eval_envs", 1))
     try:
-        return venv, make_env(
+        return venv, build_vec_env(
             algo, env_id, eval_hyperparams, n_copies, seed + EVAL_SEED_OFFSET, vec_env=vec_env
         )
     except BaseException:
@@ -294,14 +294,14 @@ def check_buildable(
     """Build the run's envs, model and ``callback`` key's callbacks once and discard them: every error of
     :func:`build_model`, before anything is written.
 
-    :raises ZooError: as :func:`check_device`, :func:`make_envs`, :func:`build_model` and
+    :raises ZooError: as :func:`check_device`, :func:`build_vec_envs`, :func:`build_model` and
         :func:`~sb3_mqf.zoo.callbacks.make_callbacks`
     """
     from sb3_mqf.zoo.callbacks import make_callbacks
 
     check_device(device)
     make_callbacks(hyperparams.get("callback"))
-    venv, eval_env = make_envs(algo, env_id, hyperparams, seed=0, vec_env=vec_env)
+    venv, eval_env = build_vec_envs(algo, env_id, hyperparams, seed=0, vec_env=vec_env)
     try:
         with warnings.catch_warnings():  # the real build warns again; say it once
             warnings.simplefilter("ignore")

@@ -49,7 +49,7 @@ from typing import Any
 import numpy as np
 
 from sb3_mqf.zoo.algos import get_algo
-from sb3_mqf.zoo.build import check_device, make_env
+from sb3_mqf.zoo.build import build_vec_env, check_device
 from sb3_mqf.zoo.checkpoints import load_algorithm
 from sb3_mqf.zoo.env_ids import check_run_env
 from sb3_mqf.zoo.errors import ZooError
@@ -215,7 +215,7 @@ def _playing(
     _check_protocol(protocol, n_envs)
     folder = RunFolder(run_dir)
     config = folder.load_config()
-    env = make_env(config["algo"], config["env"], config["hyperparams"], n_envs, seed, render_mode)
+    env = build_vec_env(config["algo"], config["env"], config["hyperparams"], n_envs, seed, render_mode)
     try:
         loaded = load_model(folder.path, config, env, device=device, model=model)
         env.seed(seed)  # undo the load's reseeding: the starts are --seed's

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from sb3_mqf.zoo.algos import get_algo, method_label
-from sb3_mqf.zoo.build import apply_schedules, build_model, make_envs, memory_error
+from sb3_mqf.zoo.build import apply_schedules, build_model, build_vec_envs, memory_error
 from sb3_mqf.zoo.errors import RunFailedError, ZooError, one_line
 from sb3_mqf.zoo.hyperparams import schedule_lengths, to_sb3_timesteps
 from sb3_mqf.zoo.run_folder import TRACEBACK, RunFolder, env_folder_name
@@ -207,7 +207,9 @@ def _build(job: TrainJob, run: RunFolder, resume: bool) -> tuple[Any, Any, Any]:
         # A resumed run reseeds its envs with seed + steps done, so it does not replay its first episodes.
         model, venv, eval_env = run.load_for_resume(
             cls,
-            lambda steps: make_envs(job.algo, job.env_id, job.hyperparams, job.seed + steps, job.vec_env),
+            lambda steps: build_vec_envs(
+                job.algo, job.env_id, job.hyperparams, job.seed + steps, job.vec_env
+            ),
             device=job.device,
             tensorboard_log=job.tensorboard_log,
         )
@@ -215,7 +217,7 @@ def _build(job: TrainJob, run: RunFolder, resume: bool) -> tuple[Any, Any, Any]:
         if job.trained_agent is not None:
             continue_schedules(model, job.trained_agent["env_steps"], job.hyperparams)
         return model, venv, eval_env
-    venv, eval_env = make_envs(job.algo, job.env_id, job.hyperparams, job.seed, job.vec_env)
+    venv, eval_env = build_vec_envs(job.algo, job.env_id, job.hyperparams, job.seed, job.vec_env)
     try:
         model = build_model(
             job.algo, job.hyperparams, venv, job.seed, job.device, job.tensorboard_log, job.verbose

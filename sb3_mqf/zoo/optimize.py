@@ -49,7 +49,7 @@ from typing import Any
 import numpy as np
 
 from sb3_mqf.zoo.algos import get_algo
-from sb3_mqf.zoo.build import EVAL_SEED_OFFSET, build_model, make_envs, memory_error, prepare
+from sb3_mqf.zoo.build import EVAL_SEED_OFFSET, build_model, build_vec_envs, memory_error, prepare
 from sb3_mqf.zoo.callbacks import MetricMissingError, TrialEvalCallback
 from sb3_mqf.zoo.errors import ZooError, one_line
 from sb3_mqf.zoo.evaluations import collect_episodes
@@ -175,7 +175,7 @@ class Search:
         run_dir = self.folder / "trials" / name if self.log_path is None else self.log_path / name
         run_dir.mkdir(parents=True, exist_ok=True)
         run = RunFolder(run_dir)
-        venv, eval_env = make_envs(self.algo, self.env_id, hyperparams, self.seed)
+        venv, eval_env = build_vec_envs(self.algo, self.env_id, hyperparams, self.seed)
         try:
             model = build_model(self.algo, hyperparams, venv, self.seed, self.device)
             per_copy = indices_per_copy(venv)
@@ -287,9 +287,9 @@ def run_search(
 def _check_env(algo: str, env_id: str, entry: dict[str, Any], seed: int, metric: str) -> None:
     """Build the envs and play one random episode: a bad env or an unmeasured ``--metric`` is one error.
 
-    :raises ZooError: as :func:`~sb3_mqf.zoo.build.make_envs`, or ``metric`` not measured on the env
+    :raises ZooError: as :func:`~sb3_mqf.zoo.build.build_vec_envs`, or ``metric`` not measured on the env
     """
-    venv, eval_env = make_envs(algo, env_id, entry, seed)
+    venv, eval_env = build_vec_envs(algo, env_id, entry, seed)
     try:
         policy = UniformRandomPolicy(eval_env.action_space, seed)
         episodes = collect_episodes(policy, eval_env, 1)  # type: ignore[arg-type]

@@ -45,10 +45,10 @@ def random_policy_scores(
     env_id: str, n_episodes: int, seed: int, env_kwargs: dict[str, Any]
 ) -> dict[str, float]:
     """Mean team reward and metrics of the random policy over ``n_episodes`` episodes."""
-    from sb3_mqf.zoo.build import make_env
+    from sb3_mqf.zoo.build import build_vec_env
     from sb3_mqf.zoo.evaluations import collect_episodes
 
-    env = make_env("iqf", env_id, {"env_kwargs": env_kwargs}, 10, seed)
+    env = build_vec_env("iqf", env_id, {"env_kwargs": env_kwargs}, 10, seed)
     try:
         episodes = collect_episodes(UniformRandomPolicy(env.action_space, seed), env, n_episodes)  # type: ignore[arg-type]
     finally:

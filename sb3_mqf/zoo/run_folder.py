@@ -388,7 +388,7 @@ class RunFolder:
         return [path for path in (self.checkpoint, self.checkpoint_prev) if path.is_file()]
 
     def load_for_resume(
-        self, cls: type, make_envs: Callable[[int], tuple[Any, Any]], **load_kwargs: Any
+        self, cls: type, build_vec_envs: Callable[[int], tuple[Any, Any]], **load_kwargs: Any
     ) -> tuple[Any, Any, Any]:
         """Load the latest good checkpoint of the run and its replay buffer, onto fresh envs.
 
@@ -399,7 +399,7 @@ class RunFolder:
         Call it holding the run's lock.
 
         :param cls: the algorithm class
-        :param make_envs: SB3 step counter of the checkpoint -> (training VecEnv, evaluation VecEnv)
+        :param build_vec_envs: SB3 step counter of the checkpoint -> (training VecEnv, evaluation VecEnv)
         :param load_kwargs: for ``cls.load`` (``device``, ``tensorboard_log``)
         :return: ``(model, venv, eval_env)``
         :raises ZooError: no checkpoint, or none that can be read (naming the damaged file)
@@ -415,7 +415,7 @@ class RunFolder:
             except DamagedFileError as exc:
                 damaged.append(exc)
                 continue
-            venv, eval_env = make_envs(steps)
+            venv, eval_env = build_vec_envs(steps)
             try:
                 model = load_algorithm(cls, checkpoint, env=venv, **load_kwargs)
                 if buffer is not None:

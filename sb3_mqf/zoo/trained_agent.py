@@ -146,9 +146,9 @@ def check_start(
     :raises ZooError: as :func:`start_from`
     """
     from sb3_mqf.common.utils import indices_per_copy
-    from sb3_mqf.zoo.build import build_model, make_envs
+    from sb3_mqf.zoo.build import build_model, build_vec_envs
 
-    venv, eval_env = make_envs(algo, env_id, hyperparams, seed=0)
+    venv, eval_env = build_vec_envs(algo, env_id, hyperparams, seed=0)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
