@@ -17,28 +17,15 @@ Run::
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 import warnings
-from collections.abc import Callable
 
 import torch as th
+from bench_action_eval import timeit  # benchmarks/ is on the path of a script run from it
 from torch.profiler import ProfilerActivity, profile
 
 from sb3_mqf.zoo.build import build_model, build_vec_env, prepare
 
 warnings.filterwarnings("ignore", message="learning_starts=")
-
-
-def seconds(call: Callable[[], object], repeats: int) -> float:
-    """Median wall-clock seconds of ``call`` over ``repeats`` runs, after one untimed run."""
-    call()
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        call()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
 
 
 def main() -> None:
@@ -58,7 +45,7 @@ def main() -> None:
     def step() -> None:
         model.train(args.steps, model.batch_size)
 
-    per_step = seconds(step, args.repeats) / args.steps
+    per_step = timeit(step, args.repeats, warmup=1)[0] / args.steps
     print(f"{args.algo} on {args.env}: {1e3 * per_step:.1f} ms per gradient step (batch {model.batch_size})")
     with profile(activities=[ProfilerActivity.CPU]) as profiler:
         step()
@@ -67,9 +54,9 @@ def main() -> None:
     agents = int(getattr(venv, "n_agents", 1))
     width = 256
     a, b = th.randn(agents, model.batch_size, width), th.randn(agents, width, width)
-    matmul = seconds(lambda: th.bmm(a, b), 50)
+    matmul = timeit(lambda: th.bmm(a, b), 50)[0]
     print(f"bmm {tuple(a.shape)} x {tuple(b.shape)}: {2 * a.numel() * width / matmul / 1e9:.1f} GFLOP/s")
-    tanh, sigmoid = seconds(lambda: th.tanh(a), 50), seconds(lambda: th.sigmoid(a), 50)
+    tanh, sigmoid = timeit(lambda: th.tanh(a), 50)[0], timeit(lambda: th.sigmoid(a), 50)[0]
     print(
         f"tanh on {tuple(a.shape)}: {1e3 * tanh:.2f} ms; sigmoid {1e3 * sigmoid:.2f} ms; "
         f"bmm {1e3 * matmul:.2f} ms"
