@@ -81,6 +81,14 @@ arms:
     label: IQF, Huber
     hyperparams:
       - loss:huber
+  # IQF-authors and MQF-authors differ in the loss, the summed independent minibatches and the
+  # terminal rule only; with a_mse this arm completes the 2 x 2 of {MQF-authors, IQF-authors} x
+  # {Huber, MSE}: is A's gain over IQF-authors the loss or the summed update?
+  iqf_authors_huber:
+    algo: iqf_authors
+    label: IQF-authors, Huber
+    hyperparams:
+      - loss:huber
   s01:
     algo: mqf_authors
     label: Screen 01 (APAAAPPPAPP)
@@ -206,7 +214,7 @@ lines:
     env: LandmarkCapture-5A5L-v0
     budget: 50000
     seeds: 3
-    arms: [a_joint_minibatches, a_terminal_any, a_mse, a_no_reward_clip, a_linear_epsilon, a_uniform_warmup, a_unscaled_actions, a_tau_0.005, a_3_layers, a_no_norm_scaling, a_1000_samples, p_huber, iqf_huber]
+    arms: [a_joint_minibatches, a_terminal_any, a_mse, a_no_reward_clip, a_linear_epsilon, a_uniform_warmup, a_unscaled_actions, a_tau_0.005, a_3_layers, a_no_norm_scaling, a_1000_samples, p_huber, iqf_huber, iqf_authors_huber]
   - tier: screen
     env: LandmarkCapture-5A5L-v0
     budget: 50000
