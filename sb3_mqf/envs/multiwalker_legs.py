@@ -46,9 +46,6 @@ LEG_OBS_INDICES = np.array(
     dtype=np.int64,
 )
 
-#: Columns of the walker's 4-D action driven by each leg: (hip, knee).
-LEG_ACTION_INDICES = np.array([[0, 1], [2, 3]], dtype=np.int64)
-
 
 class MultiWalkerLegsEnv(ScenarioEnv):
     """Multiwalker where every leg is an agent.
@@ -187,6 +184,7 @@ class MultiWalkerLegsEnv(ScenarioEnv):
     def step(self, actions: dict[str, Any]) -> StepReturn:
         # a live episode has all agents (a fall ends it for everybody), in possible_agents order
         leg_actions = self._stack_actions(actions, np.float32)
+        # Leg l of walker w drives columns (2l, 2l + 1), its (hip, knee), of the walker's 4-D action.
         walker_actions = np.clip(leg_actions, -1.0, 1.0).reshape(self.n_walkers, 4)
         for w in range(self.n_walkers):
             self.walker_env.step(walker_actions[w], w, w == self.n_walkers - 1)
