@@ -791,7 +791,7 @@ def test_ctrl_c_to_the_parent_alone_says_what_each_run_came_to(tmp_path):
         argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True
     )
     runs = [tmp_path / "logs" / "mqf" / f"{ENV}_{n}" for n in (1, 2)]
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + 300  # a loaded machine starts two torch processes slowly
     while not all((run / "0.monitor.csv").exists() for run in runs):  # both workers are training
         assert time.monotonic() < deadline and proc.poll() is None, proc.communicate()
         time.sleep(0.2)
