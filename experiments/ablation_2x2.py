@@ -1,0 +1,176 @@
+"""The ablation's 2 x 2 at the authors' other settings: {summed update over independently drawn rows
+(``mqf_authors``), independent learning (``iqf_authors``)} x {Huber, MSE}. It asks whether the
+authors' MQF gains over their IQF come from the loss or from the summing.
+
+The cells are A (``mqf_authors``), ``a_mse`` (A with the MSE loss), ``iqf_authors_huber`` and
+IQF-authors. A run joins its cell when it trained with its preset's settings but for the loss (read
+from its ``config.yml``, not its folder name). Each contrast is a difference of cell means with
+Welch's variance and the Welch-Satterthwaite degrees of freedom, not a pooled one: the cells' spreads
+differ (A's seeds span 45 points of team reward, IQF-authors' 6). A contrast over a cell of one run
+has no interval.
+
+    python experiments/ablation_2x2.py -f results/ablation results/authors_settings \\
+        [--env LandmarkCapture-5A5L-v0] [--metric success] [-o table.md]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from sb3_mqf.zoo.build import prepare
+from sb3_mqf.zoo.errors import ZooError
+from sb3_mqf.zoo.runs import Run, find_runs, one_run_per_seed
+
+ENV = "LandmarkCapture-5A5L-v0"
+#: (update, loss) -> the cell's name in the tables; the update is the preset's algorithm.
+CELLS = {
+    ("mqf_authors", "huber"): "A (mqf_authors)",
+    ("mqf_authors", "mse"): "a_mse",
+    ("iqf_authors", "huber"): "iqf_authors_huber",
+    ("iqf_authors", "mse"): "IQF-authors",
+}
+#: Each contrast's weights over the cells, in :data:`CELLS`' order.
+CONTRASTS = {
+    "the gap, A - IQF-authors": (1, 0, 0, -1),
+    "summing, at Huber (A - iqf_authors_huber)": (1, 0, -1, 0),
+    "summing, at MSE (a_mse - IQF-authors)": (0, 1, 0, -1),
+    "Huber, when summing (A - a_mse)": (1, -1, 0, 0),
+    "Huber, when independent (iqf_authors_huber - IQF-authors)": (0, 0, 1, -1),
+    "summing, mean over the losses": (0.5, 0.5, -0.5, -0.5),
+    "Huber, mean over the updates": (0.5, -0.5, 0.5, -0.5),
+    "interaction (Huber when summing - Huber when independent)": (1, -1, -1, 1),
+}
+#: Settings that may differ from the preset: the factor itself and the budget.
+FREE_KEYS = {"loss", "n_timesteps", "full_n_timesteps", "exploration_fraction"}
+
+
+def cell_of(algo: str, hyperparams: dict[str, Any], env_id: str = ENV) -> tuple[str, str] | None:
+    """``(algo, loss)`` when the run is its preset but for the loss, else ``None``."""
+    if algo not in {update for update, _ in CELLS}:
+        return None
+    preset = prepare(algo, env_id)[0]
+    if any(hyperparams.get(key) != value for key, value in preset.items() if key not in FREE_KEYS):
+        return None
+    loss = str(hyperparams.get("loss", preset.get("loss", "mse")))
+    return (algo, loss) if (algo, loss) in CELLS else None
+
+
+def contrast(weights: Sequence[float], cells: Sequence[np.ndarray]) -> dict[str, Any]:
+    """Estimate, Welch standard error, Welch-Satterthwaite df, 95% t interval and two-sided p of
+    ``sum w_i mean_i``; ``None`` for all but the estimate when a weighted cell has one run, for all
+    when one has none."""
+    used = [(w, np.asarray(c, dtype=float)) for w, c in zip(weights, cells, strict=True) if w != 0]
+    out: dict[str, Any] = {"estimate": None, "se": None, "df": None, "low": None, "high": None, "p": None}
+    if any(len(c) == 0 for _, c in used):
+        return out
+    estimate = out["estimate"] = float(sum(w * c.mean() for w, c in used))
+    if any(len(c) < 2 for _, c in used):
+        return out
+    parts = [w**2 * c.var(ddof=1) / len(c) for w, c in used]
+    variance = sum(parts)
+    if variance == 0:
+        return out
+    df = variance**2 / sum(part**2 / (len(c) - 1) for part, (_, c) in zip(parts, used, strict=True))
+    se = float(np.sqrt(variance))
+    half = float(stats.t.ppf(0.975, df)) * se
+    p = float(2 * stats.t.sf(abs(estimate) / se, df))
+    out.update(se=se, df=float(df), low=estimate - half, high=estimate + half, p=p)
+    return out
+
+
+def cell_runs(
+    folders: Sequence[str], env_id: str, metric: str
+) -> tuple[dict[tuple[str, str], list[Run]], int]:
+    """The complete runs of each cell with a final ``metric`` (one per seed), and how many runs of
+    the two presets' algorithms were left out for other settings."""
+    cells: dict[tuple[str, str], list[Run]] = {key: [] for key in CELLS}
+    outside = 0
+    for run in one_run_per_seed(find_runs(list(folders), env_id), "ablation_2x2"):
+        algo = str(run.config.get("algo"))
+        if algo not in {update for update, _ in CELLS} or not run.complete or run.final(metric) is None:
+            continue
+        key = cell_of(algo, run.config.get("hyperparams", {}), env_id)
+        if key is None:
+            outside += 1
+        else:
+            cells[key].append(run)
+    return cells, outside
+
+
+def table(folders: Sequence[str], env_id: str, metric: str) -> str:
+    cells, outside = cell_runs(folders, env_id, metric)
+    if not any(cells.values()):
+        raise ZooError(f"no complete run of the 2 x 2's cells on {env_id} in {', '.join(folders)}")
+    values = [np.array([run.final(metric) for run in cells[key]], dtype=float) for key in CELLS]
+    lines = [
+        f"The 2 x 2 on {env_id}, final {metric} (greedy evaluation of each run's final model; "
+        "experiments/ablation_2x2.py). Cells: mean over seeds, 95% Student-t interval over seeds.",
+        "",
+        "| cell | update | loss | seeds | mean | 95% interval | per seed |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for (update, loss), cell_values in zip(CELLS, values, strict=True):
+        n = len(cell_values)
+        what = "summed, rows per agent" if update == "mqf_authors" else "independent"
+        if n == 0:
+            lines.append(f"| {CELLS[(update, loss)]} | {what} | {loss} | 0 | | | |")
+            continue
+        if n > 1:
+            half = float(stats.t.ppf(0.975, n - 1) * cell_values.std(ddof=1) / np.sqrt(n))
+            interval = f"[{cell_values.mean() - half:.2f}, {cell_values.mean() + half:.2f}]"
+        else:
+            interval = "n/a"
+        per_seed = ", ".join(
+            f"{v:.2f} (s{run.config.get('seed')})"
+            for v, run in zip(cell_values, cells[(update, loss)], strict=True)
+        )
+        lines.append(
+            f"| {CELLS[(update, loss)]} | {what} | {loss} | {n} | {cell_values.mean():.2f} | {interval} | {per_seed} |"
+        )
+    lines += [
+        "",
+        "Contrasts: difference of cell means, Welch's variance, Welch-Satterthwaite df (n/a where a "
+        "cell has one run or none). Not significant is consistent in direction, not a verdict.",
+        "",
+        "| contrast | estimate | 95% interval | df | p |",
+        "|---|---|---|---|---|",
+    ]
+    for name, weights in CONTRASTS.items():
+        row = contrast(weights, values)
+        estimate = "n/a" if row["estimate"] is None else f"{row['estimate']:+.2f}"
+        interval = "n/a" if row["low"] is None else f"[{row['low']:.2f}, {row['high']:.2f}]"
+        df = "n/a" if row["df"] is None else f"{row['df']:.1f}"
+        p = "n/a" if row["p"] is None else f"{row['p']:.3f}"
+        lines.append(f"| {name} | {estimate} | {interval} | {df} | {p} |")
+    if outside:
+        lines += ["", f"Runs of the two presets at other settings, left out: {outside}."]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("-f", "--folders", nargs="+", required=True)
+    parser.add_argument("--env", default=ENV)
+    parser.add_argument("--metric", default="reward")
+    parser.add_argument("-o", "--output", default=None, help="write the table here too")
+    args = parser.parse_args(argv)
+    try:
+        text = table(args.folders, args.env, args.metric)
+    except ZooError as exc:
+        print(f"ablation_2x2: {exc}", file=sys.stderr)
+        return 2
+    print(text, end="")
+    if args.output:
+        with open(args.output, "w") as handle:
+            handle.write(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

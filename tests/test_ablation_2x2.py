@@ -1,0 +1,82 @@
+"""The ablation's 2 x 2 (experiments/ablation_2x2.py): a run joins its cell by the settings it trained
+with, a two-cell contrast is scipy's Welch test, and the table over the committed presets' runs is
+made from their final evaluations."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import ablation_2x2 as two_by_two
+import numpy as np
+import pytest
+from scipy import stats
+
+from sb3_mqf.zoo.build import prepare
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV = "LandmarkCapture-5A5L-v0"
+
+
+@pytest.mark.parametrize(
+    ("algo", "tokens", "cell"),
+    [
+        ("mqf_authors", [], ("mqf_authors", "huber")),
+        ("mqf_authors", ["loss:mse"], ("mqf_authors", "mse")),
+        ("iqf_authors", ["loss:huber"], ("iqf_authors", "huber")),
+        ("iqf_authors", [], ("iqf_authors", "mse")),
+        ("mqf_authors", ["tau:0.005"], None),  # another setting: not in the 2 x 2
+        ("mqf_authors", ["independent_minibatches:False"], None),
+        ("mqf", [], None),
+    ],
+)
+def test_a_run_joins_its_cell_by_its_settings(algo, tokens, cell):
+    hyperparams, _ = prepare(algo, ENV, tokens, n_timesteps=50_000)  # a cut budget is not a setting
+    assert two_by_two.cell_of(algo, hyperparams) == cell
+
+
+def test_a_two_cell_contrast_is_welchs_test_and_the_interaction_its_four_cell_form():
+    rng = np.random.default_rng(0)
+    cells = [rng.normal(mean, sd, n) for mean, sd, n in [(200, 20, 4), (170, 3, 3), (185, 5, 3), (190, 2, 4)]]
+    gap = two_by_two.contrast((1, 0, 0, -1), cells)
+    welch = stats.ttest_ind(cells[0], cells[3], equal_var=False)
+    assert gap["estimate"] == pytest.approx(cells[0].mean() - cells[3].mean())
+    assert gap["p"] == pytest.approx(welch.pvalue)
+    low, high = welch.confidence_interval(0.95)
+    assert (gap["low"], gap["high"]) == (pytest.approx(low), pytest.approx(high))
+    interaction = two_by_two.contrast((1, -1, -1, 1), cells)
+    means = [c.mean() for c in cells]
+    assert interaction["estimate"] == pytest.approx(means[0] - means[1] - means[2] + means[3])
+    assert interaction["se"] == pytest.approx(np.sqrt(sum(c.var(ddof=1) / len(c) for c in cells)))
+    # One run in a weighted cell: an estimate, no interval; none: nothing.
+    single = two_by_two.contrast((1, -1, 0, 0), [cells[0], cells[1][:1], cells[2], cells[3]])
+    assert single["estimate"] is not None and single["low"] is None
+    assert (
+        two_by_two.contrast((1, -1, 0, 0), [cells[0], cells[1][:0], cells[2], cells[3]])["estimate"] is None
+    )
+
+
+def test_the_table_over_the_committed_presets_is_their_final_evaluations(capsys):
+    folder = ROOT / "results" / "authors_settings"
+    finals = {
+        algo: [
+            json.loads(path.read_text())["metrics"]["reward"]["mean"]
+            for path in sorted((folder / "5a5l" / algo).glob("seed*/final_evaluation.json"))
+        ]
+        for algo in ("mqf_authors", "iqf_authors")
+    }
+    assert len(finals["mqf_authors"]) >= 2 and len(finals["iqf_authors"]) >= 2
+    assert two_by_two.main(["-f", str(folder)]) == 0
+    out = capsys.readouterr().out
+    a, iqf = (np.array(finals[algo]) for algo in ("mqf_authors", "iqf_authors"))
+    assert f"| A (mqf_authors) | summed, rows per agent | huber | {len(a)} | {a.mean():.2f} |" in out
+    assert f"| IQF-authors | independent | mse | {len(iqf)} | {iqf.mean():.2f} |" in out
+    welch = stats.ttest_ind(a, iqf, equal_var=False)
+    assert f"| the gap, A - IQF-authors | {a.mean() - iqf.mean():+.2f} |" in out
+    assert f"| {welch.pvalue:.3f} |" in out
+
+
+def test_no_run_of_any_cell_is_one_line_and_exit_2(tmp_path, capsys):
+    assert two_by_two.main(["-f", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("ablation_2x2: no complete run of the 2 x 2's cells") and "\n" not in err
