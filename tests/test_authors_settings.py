@@ -121,6 +121,67 @@ def test_mqf_trains_with_independent_minibatches():
     assert model._n_updates > 0 and all(th.isfinite(p).all() for p in model.policy.parameters())
 
 
+def test_the_summed_update_over_independent_rows_learns_each_agents_own_q_not_vdns():
+    """The fixed point on a one-step game with a known answer. Agent 0's action alone sets the team
+    reward -(a_0 - 0.5)^2, shared in halves, and the data's a_1 copies a_0 with noise. With a constant
+    observation and the degree-2 basis each Q_i is a quadratic in a_i, so each update's fixed point
+    is a least-squares fit: VDN on joint rows fits the team reward on (a_0, a_1) together, Q_1 flat;
+    the summed update over independently drawn rows fits each Q_i on its own (a_i, r_i), as IQF
+    does, and Q_1 takes agent 0's curve through the correlation. (MSE: Huber's fixed point is
+    another estimator.) Values are compared up to a constant, which the sum cannot tell apart."""
+    n = 2000
+    rng = np.random.default_rng(0)
+    a0 = rng.uniform(-1, 1, n)
+    a1 = np.clip(a0 + rng.normal(0, 0.3, n), -1, 1)
+    team = -((a0 - 0.5) ** 2)
+    grid = np.linspace(-1, 1, 21)
+
+    def centred_fit(actions, rewards):  # least squares on (1, a, a^2), on the grid, less its mean
+        basis = np.stack([np.ones_like(actions), actions, actions**2], axis=1)
+        coef = np.linalg.lstsq(basis, rewards, rcond=None)[0]
+        values = coef[0] + coef[1] * grid + coef[2] * grid**2
+        return values - values.mean()
+
+    own = np.stack([centred_fit(a0, team / 2), centred_fit(a1, team / 2)], axis=1)
+    vdn = np.stack([centred_fit(a0, team), np.zeros_like(grid)], axis=1)
+    env = make_vec_env(functools.partial(TeamQuadraticGame, optima=((0.5,), (0.0,))), n_envs=1, seed=0)
+    learned = {}
+    for name, cls, kwargs in [
+        ("vdn", MQF, {}),
+        ("summed, independent rows", MQF, dict(independent_minibatches=True)),
+        ("iqf", IQF, {}),
+    ]:
+        model = cls(
+            "MlpQFunctional",
+            env,
+            buffer_size=n,
+            learning_rate=1e-2,
+            seed=0,
+            policy_kwargs=dict(net_arch=[16], n_action_samples=32),
+            **kwargs,
+        )
+        model.set_logger(configure(None, []))
+        zeros = np.zeros((2, 2), np.float32)
+        for t in range(n):
+            actions = np.array([[a0[t]], [a1[t]]], np.float32)
+            model.replay_buffer.add(
+                zeros, zeros, actions, np.full(2, team[t] / 2), np.ones(2, bool), [{}, {}]
+            )
+        model.train(gradient_steps=600, batch_size=256)
+        with th.no_grad():
+            q = model.policy.q_values(
+                th.zeros(len(grid), 2, 2), th.tensor(np.repeat(grid[:, None, None], 2, 1), dtype=th.float32)
+            )[:, 0].numpy()
+        learned[name] = q - q.mean(axis=0)
+    for name, expected, other in [
+        ("vdn", vdn, own),
+        ("summed, independent rows", own, vdn),
+        ("iqf", own, vdn),
+    ]:
+        assert np.abs(learned[name] - expected).max() < 0.1, name
+        assert np.abs(learned[name] - other).max() > 0.4, name
+
+
 # -- reward clip ------------------------------------------------------------------
 
 
