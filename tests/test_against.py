@@ -80,7 +80,7 @@ def test_against_gives_welchs_difference_and_the_share_of_pairs_over_iqf(tmp_pat
     assert mqf.split(" | ")[5] == "–"  # no difference from itself
     assert "0.89 (9 pairs)" in mqf  # 8 of 9 pairs above IQF's runs
     iddpg = _row(text, "| 5A5L | IDDPG |")
-    assert "0.50 ± " in iddpg and "0.00 (6 pairs)" in iddpg
+    assert "0.50 ± " in iddpg and "0.00 (all 6 pairs go to IQF)" in iddpg
     one_seed = welch_difference(np.array([1.0]), np.array([2.0, 3.0]))
     assert one_seed[0] == -1.5 and np.isnan(one_seed[1:]).all()  # no interval from one run
 

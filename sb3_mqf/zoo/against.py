@@ -114,7 +114,11 @@ def render_against(
                 cells.append("–" if same else _fmt_difference(x, reward[(ref, env)]))
             if label != INDEPENDENT and (INDEPENDENT, env) in reward:
                 y = reward[(INDEPENDENT, env)]
-                cells.append(f"{float(p_better(x, y)):.2f} ({x.size * y.size} pairs)")
+                share, count = float(p_better(x, y)), x.size * y.size
+                if share in (0.0, 1.0):  # every pair one way: say which, as the statistics table does
+                    cells.append(f"{share:.2f} (all {count} pairs go to {label if share else INDEPENDENT})")
+                else:
+                    cells.append(f"{share:.2f} ({count} pairs)")
             else:
                 cells.append("–")
             if paper_mqf is None or label not in curve:
