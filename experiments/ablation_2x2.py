@@ -21,6 +21,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from ablation_screen import add_table_arguments, print_table
 from scipy import stats
 
 from sb3_mqf.zoo.build import prepare
@@ -155,21 +156,8 @@ def table(folders: Sequence[str], env_id: str, metric: str) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("-f", "--folders", nargs="+", required=True)
-    parser.add_argument("--env", default=ENV)
-    parser.add_argument("--metric", default="reward")
-    parser.add_argument("-o", "--output", default=None, help="write the table here too")
-    args = parser.parse_args(argv)
-    try:
-        text = table(args.folders, args.env, args.metric)
-    except ZooError as exc:
-        print(f"ablation_2x2: {exc}", file=sys.stderr)
-        return 2
-    print(text, end="")
-    if args.output:
-        with open(args.output, "w") as handle:
-            handle.write(text)
-    return 0
+    add_table_arguments(parser)
+    return print_table("ablation_2x2", table, parser.parse_args(argv))
 
 
 if __name__ == "__main__":

@@ -30,7 +30,7 @@ import functools
 import inspect
 import json
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -293,28 +293,42 @@ def effects_table(folders: Sequence[str], env_id: str, metric: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    sub = parser.add_subparsers(dest="command", required=True)
-    sub.add_parser("design", help="print the screen's arms for experiments/studies/ablation.yml")
-    effects = sub.add_parser("effects", help="fit the factors' main effects over the runs in the folders")
-    effects.add_argument("-f", "--folders", nargs="+", required=True)
-    effects.add_argument("--env", default=ENV)
-    effects.add_argument("--metric", default="reward")
-    effects.add_argument("-o", "--output", default=None, help="write the table here too")
-    args = parser.parse_args(argv)
+def add_table_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of a table over the study's runs (``effects`` here, ``ablation_2x2.py``)."""
+    parser.add_argument("-f", "--folders", nargs="+", required=True)
+    parser.add_argument("--env", default=ENV)
+    parser.add_argument("--metric", default="reward")
+    parser.add_argument("-o", "--output", default=None, help="write the table here too")
+
+
+def print_table(prog: str, make: Callable[[Sequence[str], str, str], str], args: argparse.Namespace) -> int:
+    """Print (and with ``-o`` write) the table ``make`` builds; one line and 2 on a refusal."""
     try:
-        if args.command == "design":
-            print("\n".join(design_lines()))
-            return 0
-        table = effects_table(args.folders, args.env, args.metric)
+        table = make(args.folders, args.env, args.metric)
     except ZooError as exc:
-        print(f"ablation_screen: {exc}", file=sys.stderr)
+        print(f"{prog}: {exc}", file=sys.stderr)
         return 2
     print(table, end="")
     if args.output:
         Path(args.output).write_text(table)
     return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    sub.add_parser("design", help="print the screen's arms for experiments/studies/ablation.yml")
+    effects = sub.add_parser("effects", help="fit the factors' main effects over the runs in the folders")
+    add_table_arguments(effects)
+    args = parser.parse_args(argv)
+    if args.command == "design":
+        try:
+            print("\n".join(design_lines()))
+        except ZooError as exc:
+            print(f"ablation_screen: {exc}", file=sys.stderr)
+            return 2
+        return 0
+    return print_table("ablation_screen", effects_table, args)
 
 
 if __name__ == "__main__":
