@@ -56,7 +56,11 @@ def cell_of(algo: str, hyperparams: dict[str, Any], env_id: str = ENV) -> tuple[
     if algo not in {update for update, _ in CELLS}:
         return None
     preset = prepare(algo, env_id)[0]
-    if any(hyperparams.get(key) != value for key, value in preset.items() if key not in FREE_KEYS):
+    if any(
+        hyperparams.get(key) != preset.get(key)
+        for key in set(preset) | set(hyperparams)
+        if key not in FREE_KEYS
+    ):
         return None
     loss = str(hyperparams.get("loss", preset.get("loss", "mse")))
     return (algo, loss) if (algo, loss) in CELLS else None

@@ -27,6 +27,7 @@ ENV = "LandmarkCapture-5A5L-v0"
         ("iqf_authors", [], ("iqf_authors", "mse")),
         ("mqf_authors", ["tau:0.005"], None),  # another setting: not in the 2 x 2
         ("mqf_authors", ["independent_minibatches:False"], None),
+        ("iqf_authors", ["max_grad_norm:10"], None),  # a setting the preset leaves at its default
         ("mqf", [], None),
     ],
 )
