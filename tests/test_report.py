@@ -120,6 +120,22 @@ def test_runs_of_one_env_with_different_env_kwargs_are_not_pooled(tmp_path, caps
         )
 
 
+def test_with_env_the_checks_and_their_messages_concern_that_env_only(tmp_path, capsys):
+    """Another env's repeated seed and its mixed --env-kwargs neither print nor refuse a report of
+    one env; without --env they do."""
+    _run(tmp_path, "MQF", SPREAD, 0, {"reward": 2.0})
+    _run(tmp_path / "copy", "MQF", OTHER, 0, {"reward": 1.0}, env_kwargs={"n_agents": 3})
+    _run(tmp_path / "again", "MQF", OTHER, 0, {"reward": 1.0}, env_kwargs={"n_agents": 3})
+    _run(tmp_path, "IQF", OTHER, 0, {"reward": 1.0}, env_kwargs={"n_agents": 5})
+    assert main(["report", "-f", str(tmp_path), "--env", SPREAD]) == 0
+    out, err = capsys.readouterr()
+    assert "2.00 (n=1)" in out and err == ""
+    with pytest.raises(SystemExit) as exc:
+        main(["report", "-f", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and "seed counted already" in err and "different --env-kwargs" in err
+
+
 def test_report_of_a_trained_pettingzoo_env(tmp_path, monkeypatch, capsys):
     """The issue's command: a continuous mpe2 env trained for two seeds, then reported and plotted."""
     monkeypatch.chdir(tmp_path)

@@ -113,13 +113,6 @@ def render_report(
     runs = split_unfinished(runs, include_unfinished, "report")
     if not runs:
         raise ZooError(f"no finished runs under {log_folder} (--include-unfinished counts the others)")
-    if len(folders) > 1:
-        check_folders_apart([run for run in runs if envs is None or run.env in envs], folders)
-    runs = one_run_per_seed(runs, "report")
-    check_comparable(runs)
-    marked = {run.label for run in runs if not run.complete}
-    values = cell_values(runs)
-    layout = layouts(runs)
     with_runs = {run.env for run in runs}
     if envs is not None:
         unknown = [env for env in envs if env not in SCENARIOS and env not in with_runs]
@@ -129,6 +122,16 @@ def render_report(
                 f"envs with runs: {', '.join(sorted(with_runs, key=scenario_order))}; "
                 f"the paper's: {', '.join(SCENARIOS)}"
             )
+        # The checks and their messages concern the envs shown only.
+        runs = [run for run in runs if run.env in envs]
+        with_runs = {run.env for run in runs}
+    if len(folders) > 1:
+        check_folders_apart(runs, folders)
+    runs = one_run_per_seed(runs, "report")
+    check_comparable(runs)
+    marked = {run.label for run in runs if not run.complete}
+    values = cell_values(runs)
+    layout = layouts(runs)
     if table == "all":
         tables = [
             t
@@ -154,12 +157,7 @@ def render_report(
         intro += " \\* counts unfinished runs (--include-unfinished)."
     sections = [render_table(t, values, paper, envs, marked, layout=layout[t]) for t in tables]
     if against:
-        shown = runs if envs is None else [run for run in runs if run.env in envs]
-        sections.append(
-            render_against(
-                shown, {k: v for k, v in values.items() if envs is None or k[1] in envs}, list(against)
-            )
-        )
+        sections.append(render_against(runs, values, list(against)))
     if statistics:  # the random policy's scores are kept in the first folder
         sections += render_statistics(runs, values, tables, envs, folders[0], marked, layout)
     if per_seed:
