@@ -130,6 +130,9 @@ def test_with_env_the_checks_and_their_messages_concern_that_env_only(tmp_path, 
     assert main(["report", "-f", str(tmp_path), "--env", SPREAD]) == 0
     out, err = capsys.readouterr()
     assert "2.00 (n=1)" in out and err == ""
+    _fails(
+        ["report", "-f", str(tmp_path), "--env", "LandmarkCapture-5A5L-v0"], capsys, "no finished runs under"
+    )
     with pytest.raises(SystemExit) as exc:
         main(["report", "-f", str(tmp_path)])
     err = capsys.readouterr().err

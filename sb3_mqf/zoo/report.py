@@ -123,8 +123,13 @@ def render_report(
                 f"the paper's: {', '.join(SCENARIOS)}"
             )
         # The checks and their messages concern the envs shown only.
-        runs = [run for run in runs if run.env in envs]
-        with_runs = {run.env for run in runs}
+        shown = [run for run in runs if run.env in envs]
+        if not shown and not paper:
+            raise ZooError(
+                f"--env {' '.join(envs)}: no finished runs under {log_folder} (--paper shows the paper's "
+                f"numbers alone); envs with runs: {', '.join(sorted(with_runs, key=scenario_order))}"
+            )
+        runs, with_runs = shown, {run.env for run in shown}
     if len(folders) > 1:
         check_folders_apart(runs, folders)
     runs = one_run_per_seed(runs, "report")
