@@ -26,7 +26,9 @@ from scipy import stats
 
 from sb3_mqf.zoo.build import prepare
 from sb3_mqf.zoo.errors import ZooError
+from sb3_mqf.zoo.formats import fmt_mean, fmt_p
 from sb3_mqf.zoo.runs import Run, find_runs, one_run_per_seed
+from sb3_mqf.zoo.stats import mean_ci
 
 ENV = "LandmarkCapture-5A5L-v0"
 #: (update, loss) -> the cell's name in the tables; the update is the preset's algorithm.
@@ -115,28 +117,24 @@ def table(folders: Sequence[str], env_id: str, metric: str) -> str:
     values = [np.array([run.final(metric) for run in cells[key]], dtype=float) for key in CELLS]
     lines = [
         f"The 2 x 2 on {env_id}, final {metric} (greedy evaluation of each run's final model; "
-        "experiments/ablation_2x2.py). Cells: mean over seeds, 95% Student-t interval over seeds.",
+        "experiments/ablation_2x2.py). Cells: mean ± 95% Student-t interval over seeds (a rate's "
+        "clipped to [0, 1] as [low, high]).",
         "",
-        "| cell | update | loss | seeds | mean | 95% interval | per seed |",
-        "|---|---|---|---|---|---|---|",
+        "| cell | update | loss | seeds | mean | per seed |",
+        "|---|---|---|---|---|---|",
     ]
     for (update, loss), cell_values in zip(CELLS, values, strict=True):
-        n = len(cell_values)
         what = "summed, rows per agent" if update == "mqf_authors" else "independent"
-        if n == 0:
-            lines.append(f"| {CELLS[(update, loss)]} | {what} | {loss} | 0 | | | |")
+        if not len(cell_values):
+            lines.append(f"| {CELLS[(update, loss)]} | {what} | {loss} | 0 | | |")
             continue
-        if n > 1:
-            half = float(stats.t.ppf(0.975, n - 1) * cell_values.std(ddof=1) / np.sqrt(n))
-            interval = f"[{cell_values.mean() - half:.2f}, {cell_values.mean() + half:.2f}]"
-        else:
-            interval = "n/a"
+        mean, half, n = mean_ci(cell_values)
         per_seed = ", ".join(
             f"{v:.2f} (s{run.config.get('seed')})"
             for v, run in zip(cell_values, cells[(update, loss)], strict=True)
         )
         lines.append(
-            f"| {CELLS[(update, loss)]} | {what} | {loss} | {n} | {cell_values.mean():.2f} | {interval} | {per_seed} |"
+            f"| {CELLS[(update, loss)]} | {what} | {loss} | {n} | {fmt_mean(mean, half, metric)} | {per_seed} |"
         )
     lines += [
         "",
@@ -151,7 +149,7 @@ def table(folders: Sequence[str], env_id: str, metric: str) -> str:
         estimate = "n/a" if row["estimate"] is None else f"{row['estimate']:+.2f}"
         interval = "n/a" if row["low"] is None else f"[{row['low']:.2f}, {row['high']:.2f}]"
         df = "n/a" if row["df"] is None else f"{row['df']:.1f}"
-        p = "n/a" if row["p"] is None else f"{row['p']:.3f}"
+        p = "n/a" if row["p"] is None else fmt_p(row["p"])
         lines.append(f"| {name} | {estimate} | {interval} | {df} | {p} |")
     if outside:
         lines += ["", f"Runs of the two presets at other settings, left out: {outside}."]

@@ -13,6 +13,7 @@ import pytest
 from scipy import stats
 
 from sb3_mqf.zoo.build import prepare
+from sb3_mqf.zoo.formats import fmt_p
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = "LandmarkCapture-5A5L-v0"
@@ -70,11 +71,15 @@ def test_the_table_over_the_committed_presets_is_their_final_evaluations(capsys)
     assert two_by_two.main(["-f", str(folder)]) == 0
     out = capsys.readouterr().out
     a, iqf = (np.array(finals[algo]) for algo in ("mqf_authors", "iqf_authors"))
-    assert f"| A (mqf_authors) | summed, rows per agent | huber | {len(a)} | {a.mean():.2f} |" in out
-    assert f"| IQF-authors | independent | mse | {len(iqf)} | {iqf.mean():.2f} |" in out
+    for cell, values in (
+        ("A (mqf_authors) | summed, rows per agent | huber", a),
+        ("IQF-authors | independent | mse", iqf),
+    ):
+        half = stats.t.ppf(0.975, len(values) - 1) * values.std(ddof=1) / np.sqrt(len(values))
+        assert f"| {cell} | {len(values)} | {values.mean():.2f} ± {half:.2f} |" in out
     welch = stats.ttest_ind(a, iqf, equal_var=False)
     assert f"| the gap, A - IQF-authors | {a.mean() - iqf.mean():+.2f} |" in out
-    assert f"| {welch.pvalue:.3f} |" in out
+    assert f"| {fmt_p(welch.pvalue)} |" in out
 
 
 def test_no_run_of_any_cell_is_one_line_and_exit_2(tmp_path, capsys):
