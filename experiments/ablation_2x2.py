@@ -94,11 +94,12 @@ def contrast(weights: Sequence[float], cells: Sequence[np.ndarray]) -> dict[str,
 def cell_runs(
     folders: Sequence[str], env_id: str, metric: str
 ) -> tuple[dict[tuple[str, str], list[Run]], int]:
-    """The complete runs of each cell with a final ``metric`` (one per seed), and how many runs of
-    the two presets' algorithms were left out for other settings."""
+    """The complete runs of each cell with a final ``metric``, a repeated seed counted once within
+    its cell (A and ``a_mse`` share a label unless ``train --label`` named them), and how many runs
+    of the two presets' algorithms were left out for other settings."""
     cells: dict[tuple[str, str], list[Run]] = {key: [] for key in CELLS}
     outside = 0
-    for run in one_run_per_seed(find_runs(list(folders), env_id), "ablation_2x2"):
+    for run in find_runs(list(folders), env_id):
         algo = str(run.config.get("algo"))
         if algo not in {update for update, _ in CELLS} or not run.complete or run.final(metric) is None:
             continue
@@ -107,7 +108,7 @@ def cell_runs(
             outside += 1
         else:
             cells[key].append(run)
-    return cells, outside
+    return {key: one_run_per_seed(runs, "ablation_2x2") for key, runs in cells.items()}, outside
 
 
 def table(folders: Sequence[str], env_id: str, metric: str) -> str:

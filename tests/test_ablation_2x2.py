@@ -5,6 +5,7 @@ made from their final evaluations."""
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import ablation_2x2 as two_by_two
@@ -80,6 +81,19 @@ def test_the_table_over_the_committed_presets_is_their_final_evaluations(capsys)
     welch = stats.ttest_ind(a, iqf, equal_var=False)
     assert f"| the gap, A - IQF-authors | {a.mean() - iqf.mean():+.2f} |" in out
     assert f"| {fmt_p(welch.pvalue)} |" in out
+
+
+def test_runs_of_one_label_and_seed_in_two_cells_count_in_each(tmp_path, capsys):
+    """A and A with the MSE loss, both unlabelled (``MQF-authors``), seed 0: one run of each cell,
+    not a repeated seed."""
+    shutil.copytree(ROOT / "results/authors_settings/5a5l/mqf_authors/seed0", tmp_path / "a")
+    shutil.copytree(ROOT / "results/ablation/5a5l/a_mse/seed0", tmp_path / "a_mse")
+    config = tmp_path / "a_mse" / "config.yml"
+    config.write_text(config.read_text().replace("label_given: true", "label_given: false"))
+    cells, _ = two_by_two.cell_runs([str(tmp_path)], ENV, "reward")
+    assert {run.label for runs in cells.values() for run in runs} == {"MQF-authors"}
+    assert [len(cells[key]) for key in two_by_two.CELLS] == [1, 1, 0, 0]
+    assert "counted already" not in capsys.readouterr().err
 
 
 def test_no_run_of_any_cell_is_one_line_and_exit_2(tmp_path, capsys):
