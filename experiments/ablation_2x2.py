@@ -16,6 +16,7 @@ has no interval.
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -53,11 +54,17 @@ CONTRASTS = {
 FREE_KEYS = {"loss", "n_timesteps", "full_n_timesteps", "exploration_fraction"}
 
 
+@functools.cache
+def _preset(algo: str, env_id: str) -> dict[str, Any]:
+    """A preset's hyperparameters, read once (every run of the folders is told against them)."""
+    return prepare(algo, env_id)[0]
+
+
 def cell_of(algo: str, hyperparams: dict[str, Any], env_id: str = ENV) -> tuple[str, str] | None:
     """``(algo, loss)`` when the run is its preset but for the loss, else ``None``."""
     if algo not in {update for update, _ in CELLS}:
         return None
-    preset = prepare(algo, env_id)[0]
+    preset = _preset(algo, env_id)
     if any(
         hyperparams.get(key) != preset.get(key)
         for key in set(preset) | set(hyperparams)
