@@ -121,7 +121,9 @@ def cell_runs(
 def table(folders: Sequence[str], env_id: str, metric: str) -> str:
     cells, outside = cell_runs(folders, env_id, metric)
     if not any(cells.values()):
-        raise ZooError(f"no complete run of the 2 x 2's cells on {env_id} in {', '.join(folders)}")
+        raise ZooError(
+            f"no complete run of the 2 x 2's cells on {env_id} with a final {metric!r} in {', '.join(folders)}"
+        )
     values = [np.array([run.final(metric) for run in cells[key]], dtype=float) for key in CELLS]
     lines = [
         f"The 2 x 2 on {env_id}, final {metric} (greedy evaluation of each run's final model; "

@@ -259,7 +259,8 @@ def effects_table(folders: Sequence[str], env_id: str, metric: str) -> str:
     placed = [(run, levels) for run, levels in decoded if levels is not None]
     if len(placed) < 2:
         raise ZooError(
-            f"{len(placed)} runs of {env_id} in {', '.join(folders)} are in the design; run some cells"
+            f"{len(placed)} runs of {env_id} with a final {metric!r} in {', '.join(folders)} are in the design; "
+            "run some cells (or check --metric)"
         )
     levels = np.array([lv for _, lv in placed])
     values = np.array([run.final(metric) for run, _ in placed], dtype=float)
@@ -310,7 +311,11 @@ def print_table(prog: str, make: Callable[[Sequence[str], str, str], str], args:
         return 2
     print(table, end="")
     if args.output:
-        Path(args.output).write_text(table)
+        try:
+            Path(args.output).write_text(table)
+        except OSError as exc:
+            print(f"{prog}: -o {args.output}: {exc.strerror or exc}; give a file in a writable folder", file=sys.stderr)
+            return 2
     return 0
 
 

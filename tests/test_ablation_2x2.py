@@ -100,3 +100,18 @@ def test_no_run_of_any_cell_is_one_line_and_exit_2(tmp_path, capsys):
     assert two_by_two.main(["-f", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("ablation_2x2: no complete run of the 2 x 2's cells") and "\n" not in err
+
+
+def test_a_metric_no_run_records_is_named_in_one_line(capsys):
+    folders = [str(ROOT / "results/ablation"), str(ROOT / "results/authors_settings")]
+    assert two_by_two.main(["-f", *folders, "--metric", "sucess"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "with a final 'sucess'" in err and "\n" not in err
+
+
+def test_an_output_in_a_missing_folder_is_one_line_and_exit_2(tmp_path, capsys):
+    folders = [str(ROOT / "results/ablation"), str(ROOT / "results/authors_settings")]
+    target = tmp_path / "missing" / "table.md"
+    assert two_by_two.main(["-f", *folders, "-o", str(target)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"ablation_2x2: -o {target}: No such file or directory") and "\n" not in err
