@@ -121,6 +121,12 @@ def test_mqf_trains_with_independent_minibatches():
     assert model._n_updates > 0 and all(th.isfinite(p).all() for p in model.policy.parameters())
 
 
+def test_independent_minibatches_refuse_a_mixer_with_a_state():
+    """Rows of different time steps have no global state for QMIX to condition on."""
+    with pytest.raises(ValueError, match="independent_minibatches=True with mixer='qmix'.*mixer='vdn'"):
+        MQF("MlpQFunctional", counter(), mixer="qmix", independent_minibatches=True)
+
+
 def test_the_summed_update_over_independent_rows_learns_each_agents_own_q_not_vdns():
     """The fixed point on a one-step game with a known answer. Agent 0's action alone sets the team
     reward -(a_0 - 0.5)^2, shared in halves, and the data's a_1 copies a_0 with noise. With a constant

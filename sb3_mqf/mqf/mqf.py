@@ -49,7 +49,7 @@ class MQF(IQF):
         step and copy), as the authors' per-agent buffers do, instead of one joint transition
         per row; the mixed values, targets and rewards then combine different time steps.
         Its fixed point is each agent's own Q on its own reward (independent learning).
-        Emulates the authors' code for the ablation; never a default
+        Emulates the authors' code (which only sums) for the ablation; never a default; VDN only
     :param mixed_terminal: terminal flag of a row of the mixed target: ``"any"`` agent's
         (default; all agents of a joint transition end together) or ``"all"`` agents', the
         authors' ``torch.all(Dones)``, which over independently drawn rows is almost never set
@@ -137,6 +137,13 @@ class MQF(IQF):
         if mixed_terminal not in MIXED_TERMINALS:
             raise ValueError(
                 f"Unknown mixed_terminal {mixed_terminal!r}: valid ones are {', '.join(MIXED_TERMINALS)}"
+            )
+        if independent_minibatches and mixer != "vdn":
+            # The authors' code sums (mix_sum) and has no QMIX; a mixer's state would join rows of
+            # different time steps, a state that never occurred.
+            raise ValueError(
+                f"independent_minibatches=True with mixer={mixer!r}: it emulates the authors' summed "
+                "update, so it needs mixer='vdn'"
             )
         self.independent_minibatches = bool(independent_minibatches)
         self.mixed_terminal = mixed_terminal
