@@ -136,7 +136,7 @@ def table(folders: Sequence[str], env_id: str, metric: str) -> str:
     for (update, loss), cell_values in zip(CELLS, values, strict=True):
         what = "summed, rows per agent" if update == "mqf_authors" else "independent"
         if not len(cell_values):
-            lines.append(f"| {CELLS[(update, loss)]} | {what} | {loss} | 0 | | |")
+            lines.append(f"| {CELLS[(update, loss)]} | {what} | {loss} | 0 | – | – |")
             continue
         mean, half, n = mean_ci(cell_values)
         per_seed = ", ".join(
