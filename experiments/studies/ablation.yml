@@ -10,6 +10,7 @@
 # estimates every main effect from 6 runs against 6.
 #   python experiments/campaign.py run experiments/studies/ablation.yml --tier arms --commit
 #   python experiments/campaign.py run experiments/studies/ablation.yml --tier screen --commit
+#   python experiments/campaign.py run experiments/studies/ablation.yml --tier walkers --commit
 out: results/ablation
 logs: logs/ablation
 arms:
@@ -220,3 +221,11 @@ lines:
     budget: 50000
     seeds: 1
     arms: [s01, s02, s03, s04, s05, s06, s07, s08, s09, s10, s11]
+  # 2A1W at the authors' full budget, for the arms whose 5A5L effect is outside the seed noise
+  # (issue's rule): IQF-authors with the Huber loss, both seeds above every IQF-authors seed.
+  # A and IQF-authors on 2A1W are results/authors_settings' cells.
+  - tier: walkers
+    env: MultiWalkerLegs-2A1W-v0
+    budget: 1000000
+    seeds: 3
+    arms: [iqf_authors_huber]
