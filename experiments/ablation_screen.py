@@ -314,7 +314,10 @@ def print_table(prog: str, make: Callable[[Sequence[str], str, str], str], args:
         try:
             Path(args.output).write_text(table)
         except OSError as exc:
-            print(f"{prog}: -o {args.output}: {exc.strerror or exc}; give a file in a writable folder", file=sys.stderr)
+            print(
+                f"{prog}: -o {args.output}: {exc.strerror or exc}; give a file in a writable folder",
+                file=sys.stderr,
+            )
             return 2
     return 0
 
