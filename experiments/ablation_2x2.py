@@ -39,6 +39,8 @@ CELLS = {
     ("iqf_authors", "huber"): "iqf_authors_huber",
     ("iqf_authors", "mse"): "IQF-authors",
 }
+#: The two presets, whose runs the cells are drawn from.
+UPDATES = {update for update, _ in CELLS}
 #: Each contrast's weights over the cells, in :data:`CELLS`' order.
 CONTRASTS = {
     "the gap, A - IQF-authors": (1, 0, 0, -1),
@@ -62,7 +64,7 @@ def _preset(algo: str, env_id: str) -> dict[str, Any]:
 
 def cell_of(algo: str, hyperparams: dict[str, Any], env_id: str = ENV) -> tuple[str, str] | None:
     """``(algo, loss)`` when the run is its preset but for the loss, else ``None``."""
-    if algo not in {update for update, _ in CELLS}:
+    if algo not in UPDATES:
         return None
     preset = _preset(algo, env_id)
     if any(
@@ -108,7 +110,7 @@ def cell_runs(
     outside = 0
     for run in find_runs(list(folders), env_id):
         algo = str(run.config.get("algo"))
-        if algo not in {update for update, _ in CELLS} or not run.complete or run.final(metric) is None:
+        if algo not in UPDATES or not run.complete or run.final(metric) is None:
             continue
         key = cell_of(algo, run.config.get("hyperparams", {}), env_id)
         if key is None:
