@@ -235,3 +235,17 @@ def test_target_update_interval_is_checked():
     for bad in (0, -3, 2.5, True):
         with pytest.raises(ValueError, match="target_update_interval"):
             MQF("MlpQFunctional", env, target_update_interval=bad, policy_kwargs=dict(net_arch=[8]))
+
+
+@pytest.mark.parametrize("algo, layout", [(MQF, "agents"), (IQF, "agents"), (CQF, "central")])
+def test_a_parallel_env_instance_is_wrapped_as_sb3_wraps_a_gym_env(algo, layout):
+    env = spread()
+    model = algo("MlpQFunctional", env, learning_starts=10, batch_size=8, policy_kwargs=dict(net_arch=[8]))
+    assert model.env.layout == layout and model.env.n_copies == 1
+    model.learn(100)
+    assert model.num_timesteps == 100 and env.agents  # the model stepped this very instance
+
+
+def test_an_aec_env_is_refused_with_the_parallel_api_named():
+    with pytest.raises(ValueError, match="needs a PettingZoo ParallelEnv, got the AEC env"):
+        MQF("MlpQFunctional", simple_spread_v3.env(continuous_actions=True))

@@ -6,7 +6,7 @@ from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
-from pettingzoo.utils.env import ParallelEnv
+from pettingzoo.utils.env import AECEnv, ParallelEnv
 from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
@@ -97,9 +97,13 @@ def make_vec_env(
 
 
 def resolve_env(env: Any, layout: str, algo: str, seed: int | None = None) -> Any:
-    """Build a layout from an env id, or check that a given VecEnv has the layout ``algo`` needs.
+    """Build a layout from an env id or a ``ParallelEnv``, or check that a given VecEnv has the layout ``algo`` needs.
 
-    :param env: an env id (multi-agent scenario id or gymnasium id), a VecEnv, or ``None`` (loading)
+    As SB3 wraps a gymnasium env in a one-copy ``DummyVecEnv``, a PettingZoo
+    ``ParallelEnv`` instance becomes a one-copy VecEnv of ``layout`` around that very env.
+
+    :param env: an env id (multi-agent scenario id or gymnasium id), a ``ParallelEnv``,
+        a VecEnv, or ``None`` (loading)
     :param layout: ``"agents"`` or ``"central"``
     :param algo: algorithm name, for error messages
     :param seed: seed used when building from an id
@@ -107,6 +111,14 @@ def resolve_env(env: Any, layout: str, algo: str, seed: int | None = None) -> An
     """
     if isinstance(env, str):
         return make_vec_env(env, n_envs=1, layout=layout, seed=seed)
+    if isinstance(env, ParallelEnv):
+        parallel_env = env
+        return make_vec_env(lambda: parallel_env, n_envs=1, layout=layout, seed=seed)
+    if isinstance(env, AECEnv):
+        raise ValueError(
+            f"{algo} needs a PettingZoo ParallelEnv, got the AEC env {env!r}: "
+            "build the env's parallel_env() (or pettingzoo.utils.conversions.aec_to_parallel)"
+        )
     if isinstance(env, VecEnv):
         found = getattr(env, "layout", None) if hasattr(env, "n_agents") else None
         if found is not None and found != layout:
