@@ -33,11 +33,11 @@ from typing import Any
 
 import numpy as np
 
+from sb3_mqf.common.evaluation import collect_episodes
 from sb3_mqf.envs.landmark_capture import max_matching_size
 from sb3_mqf.zoo.build import build_vec_env, env_layout
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.evaluate import load_model
-from sb3_mqf.zoo.evaluations import collect_episodes
 from sb3_mqf.zoo.run_folder import load_config
 
 #: The reward's capture threshold and the success radius (LandmarkCaptureScenario's defaults).

@@ -11,7 +11,7 @@ layout, and the team reward plus the scenario's metrics (``success``,
 keeps its previous checkpoint intact; :class:`TrialEvalCallback` reports each evaluation of an
 ``sb3-mqf optimize`` trial to Optuna (the monitor files' callback is in
 :mod:`~sb3_mqf.zoo.monitors`; the evaluation episodes are played by
-:func:`~sb3_mqf.zoo.evaluations.collect_episodes`). :func:`make_callbacks` builds
+:func:`~sb3_mqf.common.evaluation.collect_episodes`). :func:`make_callbacks` builds
 the user's callbacks of rl-zoo's ``callback`` YAML key, which a run trains with
 beside these.
 """
@@ -32,10 +32,10 @@ from stable_baselines3.common.logger import (
 )
 from stable_baselines3.common.vec_env import VecEnv
 
+from sb3_mqf.common.evaluation import collect_episodes
 from sb3_mqf.common.utils import indices_per_copy
 from sb3_mqf.zoo.checkpoints import checkpoint_steps
 from sb3_mqf.zoo.errors import DamagedFileError, ZooError, one_line
-from sb3_mqf.zoo.evaluations import collect_episodes
 from sb3_mqf.zoo.run_folder import RunFolder, atomic_write
 
 __all__ = [

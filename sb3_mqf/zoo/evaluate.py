@@ -48,12 +48,13 @@ from typing import Any
 
 import numpy as np
 
+from sb3_mqf.common.evaluation import collect_episodes
 from sb3_mqf.zoo.algos import get_algo
 from sb3_mqf.zoo.build import build_vec_env, check_device
 from sb3_mqf.zoo.checkpoints import load_algorithm
 from sb3_mqf.zoo.env_ids import check_run_env
 from sb3_mqf.zoo.errors import ZooError
-from sb3_mqf.zoo.evaluations import collect_episodes, final_evaluation, summarize
+from sb3_mqf.zoo.evaluations import final_evaluation, summarize
 from sb3_mqf.zoo.recording import (
     GifSink,
     Playback,

@@ -1,12 +1,10 @@
-"""Greedy evaluations: playing the episodes, and the files that keep them.
+"""Greedy evaluations: the files that keep them.
 
-:func:`collect_episodes` plays a policy's episodes on any layout and returns
-each one's team return, length and scenario metrics; training-time
-evaluations (:class:`~sb3_mqf.zoo.callbacks.GreedyEvalCallback`), ``evaluate``,
-``optimize`` and the random-policy baseline all play through it. The rest is
-the format of a run's ``evaluations.npz`` / ``evaluations.csv`` and of its
-``final_evaluation.json``; :class:`~sb3_mqf.zoo.run_folder.RunFolder` says
-where they lie. :func:`final_evaluation` builds the last one's record from the episodes
+The episodes are played by :func:`sb3_mqf.common.evaluation.collect_episodes`
+(training-time evaluations, ``evaluate``, ``optimize`` and the random-policy
+baseline all play through it). Here: the format of a run's ``evaluations.npz`` /
+``evaluations.csv`` and of its ``final_evaluation.json``;
+:class:`~sb3_mqf.zoo.run_folder.RunFolder` says where they lie. :func:`final_evaluation` builds the last one's record from the episodes
 (:func:`summarize`: their means and 95% intervals).
 """
 
@@ -21,16 +19,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.vec_env import VecEnv
 
-from sb3_mqf.common.utils import indices_per_copy
 from sb3_mqf.zoo.errors import DamagedFileError, ZooError, one_line
 from sb3_mqf.zoo.stats import mean_ci
 
 __all__ = [
-    "EPISODE_KEYS",
-    "collect_episodes",
     "file_writers",
     "final_evaluation",
     "final_evaluation_text",
@@ -40,61 +33,9 @@ __all__ = [
     "summarize",
 ]
 
-#: Keys of SB3's ``info["episode"]`` that are not scenario metrics.
-EPISODE_KEYS = ("r", "l", "t")
-
 #: ``evaluations.npz`` keeps SB3's names for the two per-episode arrays; other arrays are metrics.
 _NPZ_NAMES = {"reward": "results", "length": "ep_lengths"}
 _NPZ_STEPS = ("timesteps", "sb3_timesteps")
-
-
-def collect_episodes(
-    model: BaseAlgorithm,
-    env: VecEnv,
-    n_episodes: int,
-    deterministic: bool = True,
-    on_episode: Callable[[list[dict[str, Any]]], None] | None = None,
-) -> dict[str, np.ndarray]:
-    """Play ``n_episodes`` episodes and return each one's team return, length and metrics.
-
-    Works on every layout: an episode's record is ``info["episode"]`` of the
-    copy's first VecEnv index, as ``make_vec_env`` writes it. As SB3's
-    ``evaluate_policy`` does, copy ``c`` plays ``(n_episodes + c) // n_copies``
-    episodes, so fast-ending episodes are not over-represented.
-
-    :param model: the trained algorithm
-    :param env: a VecEnv of the layout the model was trained on
-    :param n_episodes: episodes to play
-    :param deterministic: greedy actions (the paper's test episodes)
-    :param on_episode: called with the copy's infos (one per VecEnv index, with
-        ``terminal_observation``) at the last step of each episode counted, to
-        look at how episodes end beyond their metrics
-    :return: ``{"reward": [n], "length": [n], <metric>: [n], ...}``
-    """
-    per_copy = indices_per_copy(env)
-    n_copies = env.num_envs // per_copy
-    targets = np.array([(n_episodes + c) // n_copies for c in range(n_copies)])
-    counts = np.zeros(n_copies, dtype=int)
-    records: list[dict[str, float]] = []
-    obs = env.reset()
-    while (counts < targets).any():
-        actions, _ = model.predict(obs, deterministic=deterministic)  # type: ignore[arg-type]
-        obs, _, _, infos = env.step(actions)
-        for copy in range(n_copies):
-            episode = infos[copy * per_copy].get("episode")
-            if episode is not None and counts[copy] < targets[copy]:
-                counts[copy] += 1
-                records.append({k: float(v) for k, v in episode.items() if k != "t"})
-                if on_episode is not None:
-                    on_episode(infos[copy * per_copy : (copy + 1) * per_copy])
-    metric_names = sorted({k for r in records for k in r} - set(EPISODE_KEYS))
-    out = {
-        "reward": np.array([r["r"] for r in records]),
-        "length": np.array([r["l"] for r in records]),
-    }
-    for name in metric_names:
-        out[name] = np.array([r.get(name, np.nan) for r in records])
-    return out
 
 
 # -- evaluations.npz / evaluations.csv -----------------------------------------------

@@ -48,11 +48,11 @@ from typing import Any
 
 import numpy as np
 
+from sb3_mqf.common.evaluation import collect_episodes
 from sb3_mqf.zoo.algos import get_algo
 from sb3_mqf.zoo.build import EVAL_SEED_OFFSET, build_model, build_vec_envs, memory_error, prepare
 from sb3_mqf.zoo.callbacks import MetricMissingError, TrialEvalCallback
 from sb3_mqf.zoo.errors import ZooError, one_line
-from sb3_mqf.zoo.evaluations import collect_episodes
 from sb3_mqf.zoo.hyperparams import parse_overrides, validate_keys
 from sb3_mqf.zoo.job import INTERRUPTED
 from sb3_mqf.zoo.random_policy import UniformRandomPolicy

@@ -45,8 +45,8 @@ def random_policy_scores(
     env_id: str, n_episodes: int, seed: int, env_kwargs: dict[str, Any]
 ) -> dict[str, float]:
     """Mean team reward and metrics of the random policy over ``n_episodes`` episodes."""
+    from sb3_mqf.common.evaluation import collect_episodes
     from sb3_mqf.zoo.build import build_vec_env
-    from sb3_mqf.zoo.evaluations import collect_episodes
 
     env = build_vec_env("iqf", env_id, {"env_kwargs": env_kwargs}, 10, seed)
     try:
