@@ -4,8 +4,9 @@ The episodes are played by :func:`sb3_mqf.common.evaluation.collect_episodes`
 (training-time evaluations, ``evaluate``, ``optimize`` and the random-policy
 baseline all play through it). Here: the format of a run's ``evaluations.npz`` /
 ``evaluations.csv`` and of its ``final_evaluation.json``;
-:class:`~sb3_mqf.zoo.run_folder.RunFolder` says where they lie. :func:`final_evaluation` builds the last one's record from the episodes
-(:func:`summarize`: their means and 95% intervals).
+:class:`~sb3_mqf.zoo.run_folder.RunFolder` says where they lie. :func:`final_evaluation`
+builds the last one's record from the episodes (:func:`summarize`: their means and 95%
+intervals).
 """
 
 from __future__ import annotations
