@@ -641,9 +641,9 @@ def test_a_model_saved_by_another_algorithm_is_refused(tmp_path):
     small = dict(learning_starts=10, batch_size=8, policy_kwargs=dict(net_arch=[8], n_action_samples=16))
     MQF("MlpQFunctional", env, **small).save(tmp_path / "mqf")
     IQF("MlpQFunctional", env, **small).save(tmp_path / "iqf")
-    with pytest.raises(ValueError, match="holds a MQF model, not a IQF one: load it with MQF.load"):
+    with pytest.raises(ValueError, match="was saved by MQF, not by IQF: load it with MQF.load"):
         IQF.load(tmp_path / "mqf.zip")
-    with pytest.raises(ValueError, match="holds a IQF model, not a MQF one"):
+    with pytest.raises(ValueError, match="was saved by IQF, not by MQF"):
         MQF.load(tmp_path / "iqf.zip")
     assert (
         type(MQF.load(tmp_path / "mqf.zip", env=env)) is MQF

@@ -78,6 +78,11 @@ def test_trained_agent_starts_a_new_run_from_the_saved_weights(tmp_path, monkeyp
             main(["train", *argv, "-i", str(first), "-n", "100", "--hyperparams", *tiny])
         err = capsys.readouterr().err
         assert exit_info.value.code == 2 and words in err and len(err.strip().splitlines()) == 1, err
+    loose = Path("loose.zip")  # a model file outside any run folder: its algorithm is read from the zip
+    loose.write_bytes((first / f"{ENV}.zip").read_bytes())
+    with pytest.raises(SystemExit):
+        main(["train", "--algo", "iqf", "--env", ENV, "-i", str(loose), "-n", "100", "--hyperparams", *tiny])
+    assert "was saved by MQF, and --algo iqf trains IQF" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main([*TRAIN, "-n", "100", "-i", "nowhere.zip", "--hyperparams", *tiny])
     assert "no such model .zip or run folder" in capsys.readouterr().err

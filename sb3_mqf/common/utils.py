@@ -288,7 +288,7 @@ class SameClassOnLoad(_OffPolicyBase):
         model = super().load(path, *args, **kwargs)
         if model.saved_by != cls.__name__:
             raise WrongAlgorithmError(
-                f"{path} holds a {model.saved_by} model, not a {cls.__name__} one: load it with {model.saved_by}.load"
+                f"{path} was saved by {model.saved_by}, not by {cls.__name__}: load it with {model.saved_by}.load"
             )
         return model
 

@@ -74,7 +74,7 @@ def origin(path: str, algo: str, env_id: str) -> dict[str, Any]:
     expected = get_algo(algo).load_class().__name__
     saved_by = data.get("saved_by", expected)
     if saved_by != expected:
-        raise ZooError(f"-i {model}: holds a {saved_by} model, and --algo {algo} trains {expected}")
+        raise ZooError(f"-i {model}: was saved by {saved_by}, and --algo {algo} trains {expected}")
     steps = int(data.get("num_timesteps", 0))
     buffers = [model.parent / name for name in (REPLAY_BUFFER, REPLAY_BUFFER_PREV)]
     buffer = next((b for b in buffers if b.is_file() and _steps_or_none(buffer_steps, b) == steps), None)
