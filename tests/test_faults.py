@@ -775,7 +775,7 @@ def test_ctrl_c_to_the_parent_alone_says_what_each_run_came_to(tmp_path):
         "sb3_mqf.zoo",
         *TRAIN,
         "-n",
-        "150",
+        "2000",  # seconds of training after the monitors appear, so that the signal finds them training
         "--seeds",
         "0",
         "1",
