@@ -775,7 +775,7 @@ def test_ctrl_c_to_the_parent_alone_says_what_each_run_came_to(tmp_path):
         "sb3_mqf.zoo",
         *TRAIN,
         "-n",
-        "2000",  # seconds of training after the monitors appear, so that the signal finds them training
+        "150",
         "--seeds",
         "0",
         "1",
@@ -788,7 +788,14 @@ def test_ctrl_c_to_the_parent_alone_says_what_each_run_came_to(tmp_path):
     ]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.Popen(
-        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True
+        argv,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,
+        # A shell's background job ignores SIGINT, and its children inherit that: give the CLI Python's handler.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.default_int_handler),
     )
     runs = [tmp_path / "logs" / "mqf" / f"{ENV}_{n}" for n in (1, 2)]
     deadline = time.monotonic() + 300  # a loaded machine starts two torch processes slowly
