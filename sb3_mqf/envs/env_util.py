@@ -107,13 +107,12 @@ def resolve_env(env: Any, layout: str, algo: str, seed: int | None = None) -> An
     :param layout: ``"agents"`` or ``"central"``
     :param algo: algorithm name, for error messages
     :param seed: seed used when building from an id
-    :raises ValueError: a VecEnv of the other layout
+    :raises ValueError: a VecEnv of the other layout, or a PettingZoo AEC env
     """
     if isinstance(env, str):
         return make_vec_env(env, n_envs=1, layout=layout, seed=seed)
     if isinstance(env, ParallelEnv):
-        parallel_env = env
-        return make_vec_env(lambda: parallel_env, n_envs=1, layout=layout, seed=seed)
+        return make_vec_env(lambda: env, n_envs=1, layout=layout, seed=seed)
     if isinstance(env, AECEnv):
         raise ValueError(
             f"{algo} needs a PettingZoo ParallelEnv, got the AEC env {env!r}: "
