@@ -22,7 +22,7 @@ from stable_baselines3.common.vec_env import VecEnv
 from sb3_mqf.common.utils import indices_per_copy
 from sb3_mqf.common.vec_env.parallel_env import EPISODE_KEYS
 
-__all__ = ["collect_episodes", "evaluate_policy"]
+__all__ = ["collect_episodes", "evaluate_policy", "record_evaluation", "refuse_parallel_env"]
 
 
 def collect_episodes(
@@ -94,11 +94,7 @@ def evaluate_policy(
     """
     if n_eval_episodes < 1:
         raise ValueError(f"n_eval_episodes must be >= 1, got {n_eval_episodes}")
-    if isinstance(env, ParallelEnv):
-        raise TypeError(
-            f"evaluate_policy plays a VecEnv; build one of {env!r} with "
-            f"sb3_mqf.envs.make_vec_env(lambda: env, layout={getattr(model, 'layout', 'agents')!r})"
-        )
+    refuse_parallel_env("evaluate_policy", env, getattr(model, "layout", "agents"))
     if not isinstance(env, VecEnv) or getattr(env, "layout", None) is None:
         return sb3_evaluate_policy(
             model, env, n_eval_episodes, deterministic, return_episode_rewards=return_episode_rewards
@@ -107,3 +103,24 @@ def evaluate_policy(
     if return_episode_rewards:
         return [float(r) for r in episodes["reward"]], [int(n) for n in episodes["length"]]
     return float(np.mean(episodes["reward"])), float(np.std(episodes["reward"]))
+
+
+def refuse_parallel_env(user: str, env: Any, layout: str | None = None) -> None:
+    """One line for a bare PettingZoo env where a VecEnv is wanted (``common`` does not build envs).
+
+    :param layout: the model's layout, if known
+    :raises TypeError: naming ``make_vec_env`` and the layout
+    """
+    if isinstance(env, ParallelEnv):
+        layout_text = repr(layout) if layout is not None else "model.layout"
+        raise TypeError(
+            f"{user} plays a VecEnv; build one of {env!r} with "
+            f"sb3_mqf.envs.make_vec_env(lambda: env, layout={layout_text})"
+        )
+
+
+def record_evaluation(logger: Any, episodes: dict[str, np.ndarray]) -> None:
+    """Log an evaluation's means under SB3's ``eval/`` keys, and each scenario metric beside them."""
+    for name, values in episodes.items():
+        key = {"reward": "mean_reward", "length": "mean_ep_length"}.get(name, name)
+        logger.record(f"eval/{key}", float(np.mean(values)))

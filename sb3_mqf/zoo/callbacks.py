@@ -32,7 +32,7 @@ from stable_baselines3.common.logger import (
 )
 from stable_baselines3.common.vec_env import VecEnv
 
-from sb3_mqf.common.evaluation import collect_episodes
+from sb3_mqf.common.evaluation import collect_episodes, record_evaluation
 from sb3_mqf.common.utils import indices_per_copy
 from sb3_mqf.zoo.checkpoints import checkpoint_steps
 from sb3_mqf.zoo.errors import DamagedFileError, ZooError, one_line
@@ -137,9 +137,7 @@ class GreedyEvalCallback(BaseCallback):
             self.best_mean_reward = mean_reward
             atomic_write(self.run.best_model, self.model.save)
         env_steps = self.num_timesteps // self.indices_per_copy
-        for name, values in episodes.items():
-            key = "mean_reward" if name == "reward" else "mean_ep_length" if name == "length" else name
-            self.logger.record(f"eval/{key}", float(np.mean(values)))
+        record_evaluation(self.logger, episodes)
         self.logger.record("eval/env_steps", env_steps)
         self.logger.dump(self.num_timesteps)
         if self.verbose:
