@@ -90,6 +90,15 @@ arms:
     label: IQF-authors, Huber
     hyperparams:
       - loss:huber
+  # iqf_authors_huber without the one emulated defect it keeps on the landmarks (actions stored
+  # scaled by the acceleration): whether the best 2 x 2 cell's level needs that defect, i.e. whether
+  # a user can have it from settings that are not defects.
+  iqf_authors_huber_unscaled:
+    algo: iqf_authors
+    label: IQF-authors, Huber, unscaled stored actions
+    hyperparams:
+      - loss:huber
+      - stored_action_scale:1.0
   s01:
     algo: mqf_authors
     label: Screen 01 (APAAAPPPAPP)
@@ -215,7 +224,7 @@ lines:
     env: LandmarkCapture-5A5L-v0
     budget: 50000
     seeds: 3
-    arms: [a_joint_minibatches, a_terminal_any, a_mse, a_no_reward_clip, a_linear_epsilon, a_uniform_warmup, a_unscaled_actions, a_tau_0.005, a_3_layers, a_no_norm_scaling, a_1000_samples, p_huber, iqf_huber, iqf_authors_huber]
+    arms: [a_joint_minibatches, a_terminal_any, a_mse, a_no_reward_clip, a_linear_epsilon, a_uniform_warmup, a_unscaled_actions, a_tau_0.005, a_3_layers, a_no_norm_scaling, a_1000_samples, p_huber, iqf_huber, iqf_authors_huber, iqf_authors_huber_unscaled]
   - tier: screen
     env: LandmarkCapture-5A5L-v0
     budget: 50000
