@@ -258,3 +258,15 @@ def test_the_plots_band_is_each_steps_t_interval_over_seeds():
         assert (low[step], high[step]) == pytest.approx((mean - half, mean + half))
     assert high[0] - low[0] == pytest.approx(2 * stats.t.ppf(0.975, 2) * table[:, 0].std(ddof=1) / np.sqrt(3))
     assert np.isnan(mean_band(table[:1])).all()  # one seed: no band
+
+
+def test_the_plots_value_axis_spans_the_seeds_and_the_paper_not_a_two_seed_band():
+    from sb3_mqf.zoo.plot import value_limits
+    from sb3_mqf.zoo.stats import mean_band
+
+    table = np.array([[-100.0, 0.0, 100.0], [100.0, 50.0, -100.0]])  # two walker seeds that flip
+    low, high = mean_band(table)
+    assert low.min() < -1000 and high.max() > 1000  # t = 12.7 at two seeds
+    assert value_limits([table], [(94.61, 1.89)]) == pytest.approx((-110.0, 110.0))
+    assert value_limits([table[:1, :2]], [(120.0, 10.0)]) == pytest.approx((-111.5, 141.5))
+    assert value_limits([np.array([[0.5, np.nan]])], []) == (-0.5, 1.5)  # one value: a unit margin

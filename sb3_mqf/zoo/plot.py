@@ -5,7 +5,9 @@ method's curve is the mean over its seeds of the greedy evaluation (team
 reward, or ``--metric``) against environment steps, with the 95% Student's t
 band over seeds (no band for a single seed; a rate's band kept in [0, 1]), and the paper's final
 value of the method, where it has one, as a marker with its interval at the
-right edge. Seeds are aligned on the evaluation steps they all have. Unfinished runs
+right edge. The value axis spans what was measured (every seed's values and the paper's
+markers): a band wider than that, as at two seeds (t = 12.7), is cut at the axis rather than
+flattening every curve. Seeds are aligned on the evaluation steps they all have. Unfinished runs
 (interrupted, killed, still training) are left out, with one line naming them;
 ``--include-unfinished`` keeps them, and marks their method ``*`` in the legend
 (such a run shortens its method's curve instead of skewing it).
@@ -27,7 +29,7 @@ from sb3_mqf.zoo.run_folder import env_folder_name
 from sb3_mqf.zoo.runs import Run, check_comparable, check_folders_apart, find_runs, split_unfinished
 from sb3_mqf.zoo.stats import mean_band
 
-__all__ = ["curves", "plot_command", "plot_curves"]
+__all__ = ["curves", "plot_command", "plot_curves", "value_limits"]
 
 
 def curves(runs: list[Run], metric: str) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, int]]:
@@ -47,6 +49,15 @@ def curves(runs: list[Run], metric: str) -> dict[str, tuple[np.ndarray, np.ndarr
     return out
 
 
+def value_limits(tables: list[np.ndarray], marks: list[tuple[float, float]]) -> tuple[float, float]:
+    """The value axis: every seed's values and each paper marker ``(value, half-width)``, 5% margins."""
+    values = np.concatenate([t.ravel() for t in tables] + [np.array([v - e, v + e]) for v, e in marks])
+    values = values[np.isfinite(values)]
+    low, high = float(values.min()), float(values.max())
+    margin = 0.05 * (high - low) if high > low else 1.0
+    return low - margin, high + margin
+
+
 def plot_curves(runs: list[Run], metric: str, output: str | Path, title: str | None = None) -> Path:
     """Draw the curves of ``runs`` into a PNG at ``output``."""
     import matplotlib
@@ -60,7 +71,7 @@ def plot_curves(runs: list[Run], metric: str, output: str | Path, title: str | N
     fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=120)
     unfinished = {run.label for run in runs if not run.complete}
     right = max(float(steps[-1]) for steps, _, _, _ in data.values())
-    markers = False
+    marks: list[tuple[float, float]] = []
     for label in sorted(data, key=method_order):
         steps, mean, table, n = data[label]
         name = f"{label}{'*' if label in unfinished else ''} ({n} seed{'s' if n > 1 else ''})"
@@ -72,7 +83,7 @@ def plot_curves(runs: list[Run], metric: str, output: str | Path, title: str | N
             ax.fill_between(steps, low, high, color=line.get_color(), alpha=0.2, linewidth=0)
         paper = PAPER.get(label, {}).get((runs[0].env, metric))
         if paper is not None:
-            markers = True
+            marks.append((float(paper[0]), float(paper[1])))
             ax.errorbar(
                 [right * 1.02],
                 [paper[0]],
@@ -82,8 +93,9 @@ def plot_curves(runs: list[Run], metric: str, output: str | Path, title: str | N
                 markersize=4,
                 capsize=2,
             )
+    ax.set_ylim(*value_limits([table for _, _, table, _ in data.values()], marks))
     ax.set_xlabel(
-        "environment steps" + ("  (◆ the paper's final values, at its full budget)" if markers else "")
+        "environment steps" + ("  (◆ the paper's final values, at its full budget)" if marks else "")
     )
     ax.set_ylabel(METRIC_NAMES.get(metric, metric))
     ax.set_title(title or f"{runs[0].env}: greedy evaluation, mean and 95% t interval over seeds", fontsize=9)
