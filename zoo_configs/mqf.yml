@@ -6,6 +6,14 @@
 # sampling, one update (gradient step) every steps_per_update (= train_freq) steps.
 # e-greedy: the appendix gives no schedule; we use DQN's (1.0 -> 0.05 over the first 10%).
 # gaussian: N(0, 0.1) noise on the greedy action (the paper's Algorithm 1), epsilon off.
+# Loss: MSE (the class default, the paper's). The ablation (docs/results.md, "What makes MQF
+#   win") measured the Huber loss on independent learners with the authors' other settings
+#   (iqf_authors --hyperparams loss:huber): +14.76 [+8.75, +20.77] on 5A5L (Welch p = 0.002,
+#   3 seeds against 4), but 36.2 against IQF-authors' 98.7 on 2A1W (3 seeds against 1). It
+#   helps on one scenario of two, so it is not the default; the paper-text IQF with Huber
+#   (iqf_huber, 5A5L, one seed) was 191.19 against IQF's 191.64.
+#   MQF with Huber on the paper's settings (p_huber, 5A5L, one seed): 190.43 against MQF's
+#   182.64 +- 7.11 over five seeds, not established.
 # The paper does not say which mixer its tables used; mqf (VDN) and mqf_qmix (QMIX) share
 # every other value. `--algo mqf --hyperparams mixer:qmix` runs QMIX too (logged under logs/mqf/,
 # labelled MQF-QMIX by plot and report).
