@@ -64,7 +64,7 @@ class EvalCallback(SB3EvalCallback):
             self.evaluations_timesteps.append(self.num_timesteps)
             self.evaluations_results.append(returns)
             self.evaluations_length.append([int(n) for n in episodes["length"]])
-            kwargs = {}
+            kwargs: dict[str, Any] = {}
             if "success" in episodes:
                 self.evaluations_successes.append([bool(s) for s in episodes["success"]])
                 kwargs["successes"] = self.evaluations_successes
@@ -73,7 +73,7 @@ class EvalCallback(SB3EvalCallback):
                 timesteps=self.evaluations_timesteps,
                 results=self.evaluations_results,
                 ep_lengths=self.evaluations_length,
-                **kwargs,  # type: ignore[arg-type]
+                **kwargs,
             )
         mean_reward = float(np.mean(returns))
         self.last_mean_reward = mean_reward
