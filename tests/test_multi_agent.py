@@ -1,8 +1,10 @@
 import numpy as np
 import pytest
+import supersuit as ss
 import torch as th
 from bandits import TeamQuadraticGame
 from mpe2 import simple_spread_v3
+from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_mqf import CQF, IQF, MQF
 from sb3_mqf.envs import make_vec_env
@@ -249,3 +251,16 @@ def test_a_parallel_env_instance_is_wrapped_as_sb3_wraps_a_gym_env(algo, layout)
 def test_an_aec_env_is_refused_with_the_parallel_api_named():
     with pytest.raises(ValueError, match="needs a PettingZoo ParallelEnv, got the AEC env"):
         MQF("MlpQFunctional", simple_spread_v3.env(continuous_actions=True))
+
+
+@pytest.mark.parametrize("algo, layout", [(MQF, "agents"), (IQF, "agents"), (CQF, "central")])
+def test_supersuits_vec_env_is_refused_with_the_builder_named(algo, layout):
+    # SuperSuit's VecEnv ends episodes at time limits as at terminals and has no team episodes;
+    # CQF would otherwise take it for a single-agent env of n_agents * copies indices.
+    venv = ss.concat_vec_envs_v1(ss.pettingzoo_env_to_vec_env_v1(spread()), 2, base_class="stable_baselines3")
+    with pytest.raises(
+        ValueError, match=rf"SuperSuit's concat_vec_envs_v1 .*make_vec_env\(lambda: .*{layout}"
+    ):
+        algo("MlpQFunctional", venv)
+    with pytest.raises(ValueError, match="SuperSuit's concat_vec_envs_v1"):
+        algo("MlpQFunctional", VecNormalize(venv))

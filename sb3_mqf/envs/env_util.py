@@ -107,7 +107,7 @@ def resolve_env(env: Any, layout: str, algo: str, seed: int | None = None) -> An
     :param layout: ``"agents"`` or ``"central"``
     :param algo: algorithm name, for error messages
     :param seed: seed used when building from an id
-    :raises ValueError: a VecEnv of the other layout, or a PettingZoo AEC env
+    :raises ValueError: a VecEnv of the other layout, SuperSuit's VecEnv, or a PettingZoo AEC env
     """
     if isinstance(env, str):
         return make_vec_env(env, n_envs=1, layout=layout, seed=seed)
@@ -119,6 +119,12 @@ def resolve_env(env: Any, layout: str, algo: str, seed: int | None = None) -> An
             "build the env's parallel_env() (or pettingzoo.utils.conversions.aec_to_parallel)"
         )
     if isinstance(env, VecEnv):
+        if not hasattr(env, "n_agents") and type(env.unwrapped).__module__.startswith("supersuit."):
+            raise ValueError(
+                f"{algo} cannot take SuperSuit's concat_vec_envs_v1 VecEnv: it ends an episode at a time "
+                "limit as at a terminal state and reports no team episodes; build the same copies with "
+                f"sb3_mqf.envs.make_vec_env(lambda: <your ParallelEnv>, n_envs=N, layout={layout!r})"
+            )
         found = getattr(env, "layout", None) if hasattr(env, "n_agents") else None
         if found is not None and found != layout:
             raise ValueError(
