@@ -18,10 +18,14 @@ gzipped) go to ``<out>/<scenario>/<arm>/seed<k>/``, committed at once with ``--c
 found there is done; a stopped one is resumed from its checkpoint by running the same command
 again. Within a line the seeds are interleaved across arms (seed 0 of each, then seed 1, ...),
 so a campaign stopped early has balanced seeds; two cells run at a time (``--jobs``), one
-thread each.
+thread each. ``list`` says what each cell left should take: the median training time of the
+study's collected cells of the same arm, env and budget. ``run --deadline HH:MM`` starts a cell
+only if that time (none known: nothing) still ends by then, so a campaign on a wall-clock
+allocation leaves no cell half run; a cell to resume counts its whole time.
 
     python experiments/campaign.py list experiments/studies/reproduction.yml [--tier 1 2] [--only ENV_ID]
     nice -n 5 python experiments/campaign.py run experiments/studies/authors_settings.yml --commit
+    python experiments/campaign.py run experiments/studies/ablation.yml --tier arms --deadline 19:30
     python experiments/campaign.py run experiments/studies/ablation.yml --arms s01 s02 --seeds 0
 
 Then ``sb3-mqf report -f <out> --paper --per-seed`` and ``sb3-mqf plot -f <out>``.
@@ -37,10 +41,13 @@ import json
 import os
 import re
 import shutil
+import statistics
 import subprocess
 import sys
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from datetime import datetime, timedelta
 from pathlib import Path
 from typing import Any
 
@@ -124,6 +131,54 @@ class Study:
     def left(self, cells: Sequence[Cell]) -> list[Cell]:
         """The cells not collected yet."""
         return [cell for cell in cells if not (self.dest(cell) / "final_evaluation.json").is_file()]
+
+    def expected_seconds(self, cell: Cell) -> tuple[float, int] | None:
+        """The median ``training_seconds`` of the collected cells of ``cell``'s arm, env and budget
+        (any seed), and how many there are; ``None`` before the first."""
+        times = []
+        for other in self.cells:
+            if (other.arm, other.env, other.budget) != (cell.arm, cell.env, cell.budget):
+                continue
+            try:
+                config = yaml.safe_load((self.dest(other) / "config.yml").read_text())
+            except (OSError, yaml.YAMLError):
+                continue
+            seconds = config.get("training_seconds") if isinstance(config, dict) else None
+            if isinstance(seconds, (int, float)) and (self.dest(other) / "final_evaluation.json").is_file():
+                times.append(float(seconds))
+        return (statistics.median(times), len(times)) if times else None
+
+
+def describe(study: Study, cell: Cell) -> str:
+    """A cell and, once one of its arm is collected, the training time to expect."""
+    expected = study.expected_seconds(cell)
+    if expected is None:
+        return str(cell)
+    seconds, n = expected
+    return f"{cell}: about {seconds / 60:.0f} min of training (median of {n} collected)"
+
+
+def parse_deadline(text: str, now: datetime | None = None) -> float:
+    """``HH:MM`` (its next occurrence, local time) or an ISO date and time, as a POSIX timestamp.
+
+    :raises ZooError: another form, or a date and time already past
+    """
+    now = now or datetime.now()
+    try:
+        if re.fullmatch(r"\d{1,2}:\d{2}", text):
+            hour, minute = map(int, text.split(":"))
+            moment = now.replace(hour=hour, minute=minute, second=0, microsecond=0)
+            if moment <= now:
+                moment += timedelta(days=1)
+        else:
+            moment = datetime.fromisoformat(text)
+    except ValueError:
+        moment = None
+    if moment is None:
+        raise ZooError(f"--deadline {text}: expected HH:MM or an ISO date and time (2026-12-18T19:30)")
+    if moment <= now:
+        raise ZooError(f"--deadline {text}: already past; name a later time")
+    return moment.timestamp()
 
 
 def _fail(path: Path, where: str, what: str) -> ZooError:
@@ -249,9 +304,14 @@ def select(
     ]
 
 
-def train_and_evaluate(run_dir: str, job: Any | None, protocol: dict[str, Any]) -> dict[str, Any]:
+def train_and_evaluate(
+    run_dir: str, job: Any | None, protocol: dict[str, Any], start_by: float | None = None
+) -> dict[str, Any]:
     """The Ray task of a cell: train (or resume) the run unless ``job`` is ``None`` (trained
-    already), then its final evaluations."""
+    already), then its final evaluations. Training does not start after ``start_by`` (a POSIX
+    time), so that it can end by the campaign's deadline."""
+    if job is not None and start_by is not None and time.time() > start_by:
+        return {"code": 0, "status": "not started", "message": "it would not end by the deadline"}
     result = run_cell(job) if job is not None else {"code": 0, "status": "complete"}
     if result["code"] != 0 or result["status"] != "complete":
         return result
@@ -337,8 +397,17 @@ def commit(dest: Path, message: str) -> None:
         )
 
 
-def run_study(study: Study, cells: Sequence[Cell], jobs: int, do_commit: bool, command: str) -> int:
-    """Train, evaluate and collect ``cells`` (those not collected yet); 0 when all are collected."""
+def run_study(
+    study: Study,
+    cells: Sequence[Cell],
+    jobs: int,
+    do_commit: bool,
+    command: str,
+    deadline: float | None = None,
+) -> int:
+    """Train, evaluate and collect ``cells`` (those not collected yet); 0 when all are collected.
+    With a ``deadline`` (a POSIX time) a cell's training starts only if its expected time
+    (:meth:`Study.expected_seconds`) ends by then."""
     todo = study.left(cells)
     if do_commit:  # collected by an earlier run whose commit did not happen (interrupted, git failed)
         for cell in cells:
@@ -373,8 +442,11 @@ def run_study(study: Study, cells: Sequence[Cell], jobs: int, do_commit: bool, c
             command=command,
             label=cell.arm.label,
         )
+        start_by = None
+        if deadline is not None:
+            start_by = deadline - (study.expected_seconds(cell) or (0.0, 0))[0]
         for _, job in new:
-            calls[cell] = (job.run_dir, job, protocol)
+            calls[cell] = (job.run_dir, job, protocol, start_by)
         for _, run_dir in done:  # trained already: a failed run is kept as the record, not run again
             if RunFolder(run_dir).load_config().get("status") == "failed":
                 kept.append(str(run_dir))
@@ -439,6 +511,10 @@ def _run_calls(
     try:
         for cell, result in run_tasks(ray, train_and_evaluate, calls, max_retries=3):
             run_dir = calls[cell][0]
+            if result["status"] == "not started":
+                unfinished.append(str(run_dir))
+                print(f"not started: {cell}: {result['message']}", flush=True)
+                continue
             if result["code"] != 0 or result["status"] != "complete":
                 (kept if result["status"] == "failed" else unfinished).append(str(run_dir))
                 print(
@@ -469,18 +545,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, nargs="+", default=None, help="only these seeds")
     parser.add_argument("--jobs", type=int, default=2, help="cells at a time, one CPU each (default 2)")
     parser.add_argument("--commit", action="store_true", help="commit each cell's folder as it is collected")
+    parser.add_argument(
+        "--deadline",
+        default=None,
+        metavar="HH:MM",
+        help="start a cell only if its expected training time ends by then (HH:MM, or an ISO date and time)",
+    )
     args = parser.parse_args(argv)
     try:
         if args.jobs < 1:
             raise ZooError(f"--jobs must be >= 1, got {args.jobs}")
+        deadline = parse_deadline(args.deadline) if args.deadline is not None else None
         study = load_study(args.study)
         cells = select(study, args.tier, args.only, args.arms, args.seeds)
         if args.action == "list":
             for cell in study.left(cells):
-                print(cell)
+                print(describe(study, cell))
             return 0
         command = "python experiments/campaign.py " + " ".join(sys.argv[1:] if argv is None else argv)
-        return run_study(study, cells, args.jobs, args.commit, command)
+        return run_study(study, cells, args.jobs, args.commit, command, deadline)
     except ZooError as exc:
         print(f"campaign: {exc}", file=sys.stderr)
         return 2

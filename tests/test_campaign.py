@@ -7,6 +7,7 @@ from __future__ import annotations
 import gzip
 import json
 import subprocess
+from datetime import datetime, timedelta
 from pathlib import Path
 
 import campaign
@@ -217,6 +218,17 @@ def test_a_study_runs_collects_and_commits_each_cell_and_trains_what_train_train
     assert campaign.main(["run", "study.yml", "--seeds", "0"]) == 0
     assert "all 2 cells collected" in capsys.readouterr().out
 
+    # A cell whose arm's collected cells took longer than is left before the deadline is not started.
+    for arm in ("mqf", "mse"):
+        config = tmp_path / f"results/tiny/2a2l/{arm}/seed0/config.yml"
+        config.write_text(config.read_text().replace("training_seconds:", "training_seconds: 1.0e+6 #"))
+    soon = (datetime.now() + timedelta(minutes=10)).isoformat(timespec="minutes")
+    assert campaign.main(["run", "study.yml", "--seeds", "1", "--deadline", soon]) == 1
+    out, err = capsys.readouterr()
+    assert out.count("not started: ") == 2 and "it would not end by the deadline" in out
+    assert "2 of 2 cells did not finish; run the same command again" in err
+    assert not (tmp_path / "results/tiny/2a2l/mqf/seed1").exists()
+
     # The same cell through `sb3-mqf train` and `sb3-mqf evaluate`, as the campaign's shell runner did.
     run = tmp_path / "train/mqf" / f"{ENV}_1"
     argv = [*TRAIN, "-n", str(BUDGET), "--seed", "0", "-f", "train", "--save-freq", str(BUDGET // 10)]
@@ -273,3 +285,52 @@ def test_a_ray_the_program_started_is_used_and_its_warning_names_the_command(loc
     assert connect(ray, None, 2, ["/envs/my_env.py"], "campaign") is False
     err = capsys.readouterr().err
     assert err.startswith("campaign: Ray was started by this program") and "/envs/my_env.py" in err
+
+
+def test_list_gives_the_training_time_of_the_arm_s_collected_cells(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "study.yml").write_text(STUDY)
+    for seed, seconds in ((0, 120.0), (1, 200.0)):
+        dest = tmp_path / f"results/tiny/2a2l/mse/seed{seed}"
+        dest.mkdir(parents=True)
+        (dest / "config.yml").write_text(f"status: complete\ntraining_seconds: {seconds}\n")
+        if seed == 0:
+            (dest / "final_evaluation.json").write_text("{}")  # seed 1 trained, not collected
+    assert campaign.main(["list", "study.yml", "--seeds", "1"]) == 0
+    assert capsys.readouterr().out.splitlines() == [
+        f"mqf on {ENV}, seed 1, {BUDGET} env steps",
+        f"mse on {ENV}, seed 1, {BUDGET} env steps: about 2 min of training (median of 1 collected)",
+    ]
+
+
+def test_a_deadline_is_the_next_such_time_or_a_date_and_time_to_come():
+    now = datetime(2026, 12, 18, 18, 0)
+    assert campaign.parse_deadline("19:30", now) == datetime(2026, 12, 18, 19, 30).timestamp()
+    assert campaign.parse_deadline("7:05", now) == datetime(2026, 12, 19, 7, 5).timestamp()
+    assert campaign.parse_deadline("2026-12-20T01:00", now) == datetime(2026, 12, 20, 1, 0).timestamp()
+    for text, fragment in (
+        ("25:00", "expected HH:MM"),
+        ("soon", "expected HH:MM"),
+        ("2026-12-18T17:00", "past"),
+    ):
+        with pytest.raises(campaign.ZooError, match=f"--deadline {text}: .*{fragment}"):
+            campaign.parse_deadline(text, now)
+
+
+def test_a_cell_starts_only_if_its_expected_time_ends_by_the_deadline(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "study.yml").write_text(STUDY)
+    dest = tmp_path / "results/tiny/2a2l/mse/seed0"
+    dest.mkdir(parents=True)
+    (dest / "config.yml").write_text("training_seconds: 600\n")
+    (dest / "final_evaluation.json").write_text("{}")
+    study = campaign.load_study("study.yml")
+    seen = {}
+    monkeypatch.setattr(campaign, "_run_calls", lambda study, calls, *a: seen.update(calls) or 0)
+    deadline = 2_000_000_000.0
+    campaign.run_study(study, study.cells, 1, False, "test", deadline)
+    start_by = {cell.arm.name + str(cell.seed): call[3] for cell, call in seen.items()}
+    assert start_by == {"mqf0": deadline, "mqf1": deadline, "mse1": deadline - 600}
+    # In the task, a start past its time is refused before any training (the job is not touched).
+    result = campaign.train_and_evaluate("run", object(), {}, start_by=1.0)
+    assert result == {"code": 0, "status": "not started", "message": "it would not end by the deadline"}
