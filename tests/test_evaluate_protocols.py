@@ -306,3 +306,13 @@ def test_stochastic_acts_as_in_training_into_its_own_file(run, draws, capsys):
     result = json.loads((run / "final_evaluation_stochastic.json").read_text())
     assert result["protocol"] == "stochastic" and result["candidate_set"] == "fresh"
     assert not (run / "final_evaluation.json").exists()  # report's file is the greedy one
+
+
+def test_stochastic_with_another_protocol_is_refused(run, capsys):
+    with pytest.raises(SystemExit) as exited:
+        main(["evaluate", str(run), "-n", "2", "--stochastic", "--protocol", "authors"])
+    assert exited.value.code == 2
+    err = capsys.readouterr().err
+    assert (
+        "--stochastic is --protocol stochastic, not authors: give one of them" in err and err.count("\n") == 1
+    )

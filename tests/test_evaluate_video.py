@@ -151,6 +151,10 @@ def test_no_render_is_the_default_and_turns_render_off():
         (["--video-length", "10"], "--video-length 10 sets how long --video, --gif or --render play"),
         (["--video", "--fps", "0"], "--fps must be >= 1"),
         (["--video-folder", "afile"], "--video-folder afile is a file"),
+        # /proc takes no new files, not even root's: refused before the test episodes are played
+        (["--gif", "/proc/x.gif"], "--gif /proc/x.gif: cannot be written"),
+        (["--gif", "out.png"], "--gif out.png: name a .gif file"),
+        (["--video-folder", "/proc/videos"], "--video-folder /proc/videos: cannot be made"),
     ],
 )
 def test_bad_video_options_are_one_line(run, capsys, extra, message):

@@ -877,3 +877,34 @@ def test_a_lock_that_cannot_be_written_leaves_no_empty_lock(tmp_path, monkeypatc
     with pytest.raises(ZooError, match="cannot write the lock file"):
         RunLock(tmp_path).acquire()
     assert not (tmp_path / "train.lock").exists()
+
+
+def test_resume_with_another_algo_or_env_is_refused(run, capsys):
+    before = {p.name: p.read_bytes() for p in run.iterdir()}
+    _fails(
+        ["train", "--algo", "iqf", "--resume", str(run)], capsys, "a run of algo mqf, not iqf", "drop --algo"
+    )
+    _fails(["train", "--env", "LandmarkCapture-5A5L-v0", "--resume", str(run)], capsys, f"a run of env {ENV}")
+    assert {p.name: p.read_bytes() for p in run.iterdir()} == before
+
+
+def test_a_config_that_is_not_yaml_is_named_damaged(run, capsys):
+    (run / "config.yml").write_text("algo: mqf\nenv: [unclosed\n")
+    _fails(["evaluate", str(run), "-n", "1"], capsys, "config.yml is damaged", "restore it from a copy")
+
+
+def test_report_and_plot_name_what_they_cannot_show(run, capsys):
+    _fails(
+        ["plot", "--algos", "nosuch", "-o", "p.png"], capsys, "--algos nosuch: no runs of it", "runs of: mqf"
+    )
+    # the only run, interrupted and kept with --include-unfinished, without any evaluation yet:
+    # the lines that name what is left out, then the error
+    (run / "evaluations.npz").unlink()
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exc:
+        main(["report", "--include-unfinished"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and "leaving out 1 run(s) without a value" in err[-2]
+    assert (
+        "no run under logs has a value yet" in err[-1] and "--paper for the paper's numbers alone" in err[-1]
+    )

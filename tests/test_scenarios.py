@@ -143,6 +143,12 @@ def test_registry_imports_without_torch() -> None:
         ("PredatorPrey-SPP-v0", {"view_radius": -1.0}),
         ("PredatorPrey-ICPP-v0", {"max_cycles": 0}),
         ("MultiWalkerLegs-2A1W-v0", {"terrain_length": 5}),
+        # --env-kwargs key:abc arrives as a string: named, not a numpy or int() error
+        ("LandmarkCapture-2A2L-v0", {"success_radius": "abc"}),
+        ("PredatorPrey-SPP-v0", {"view_radius": "abc"}),
+        ("PredatorPrey-SPP-v0", {"max_cycles": "abc"}),
+        ("MultiWalkerLegs-2A1W-v0", {"terrain_length": "abc"}),
+        ("MultiWalkerLegs-2A1W-v0", {"position_noise": "abc"}),
     ],
 )
 def test_bad_arguments_raise(env_id: str, kwargs: dict) -> None:

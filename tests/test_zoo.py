@@ -440,6 +440,13 @@ def test_tensorboard_missing_is_one_line(tmp_path, monkeypatch, capsys):
     [
         (["train", "--algo", "nope", "--env", ENV], "unknown algorithm 'nope'; valid algorithms: qf, cqf"),
         (["train", "--algo", "mqf", "--env", "Nope-v0"], "unknown env id 'Nope-v0'; valid env ids for mqf"),
+        (["train", "--algo", "mfq", "--env", ENV], "unknown algorithm 'mfq' (did you mean mqf?); valid"),
+        (
+            ["train", "--algo", "mqf", "--env", "LandmarkCaptur-2A2L-v0"],
+            "unknown env id 'LandmarkCaptur-2A2L-v0' (did you mean LandmarkCapture-2A2L-v0?)",
+        ),
+        (["train", "--algo", "qf", "--env", "Pendulm-v1"], "'Pendulm-v1' (did you mean Pendulum-v1?)"),
+        (["train", "--algo", "mqf", "--env", ENV, "--seed", "-2"], "seed -2: a seed is >= 0, or -1 to draw"),
         (["train", "--algo", "qf", "--env", ENV], "qf is single-agent"),
         (
             ["train", "--algo", "mqf", "--env", ENV, "--hyperparams", "lr"],

@@ -213,3 +213,14 @@ def test_cut_budget_is_the_full_run_stopped_early():
     rebudget(cut, 100_000)
     assert cut["exploration_fraction"] * 100_000 == pytest.approx(50_000)
     assert cut["full_n_timesteps"] == 500_000
+
+
+def test_a_factory_module_whose_own_import_fails_is_named(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    Path("broken_factory.py").write_text("import nonexistent_dependency_zzz\n")
+    _fails(
+        ["train", "--algo", "mqf", "--env", "broken_factory:parallel_env", "-n", "60"],
+        capsys,
+        "importing broken_factory: no module named 'nonexistent_dependency_zzz'",
+    )

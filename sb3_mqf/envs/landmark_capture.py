@@ -15,7 +15,7 @@ from scipy.sparse import csr_array
 from scipy.sparse.csgraph import maximum_bipartite_matching
 
 from sb3_mqf.envs.mpe import ClassicWorld, MPEParallelEnv, MPEScenario, make_entity
-from sb3_mqf.envs.scenario_env import check_positive_int
+from sb3_mqf.envs.scenario_env import check_positive_int, finite_number
 
 __all__ = [
     "LandmarkCaptureEnv",
@@ -102,7 +102,7 @@ class LandmarkCaptureScenario(MPEScenario):
             ("reward_scale", reward_scale),
             ("circle_radius", circle_radius),
         ):
-            if not (np.isfinite(value) and value > 0):
+            if not (finite_number(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
         self.landmark_layout = landmark_layout
         self.agent_size = float(agent_size)

@@ -30,7 +30,7 @@ from pettingzoo.sisl.multiwalker.multiwalker_base import (  # noqa: E402
     MultiWalkerEnv,
 )
 
-from sb3_mqf.envs.scenario_env import ScenarioEnv, StepReturn, check_positive_int  # noqa: E402
+from sb3_mqf.envs.scenario_env import ScenarioEnv, StepReturn, check_positive_int, finite_number  # noqa: E402
 
 __all__ = ["LEG_OBS_INDICES", "MultiWalkerLegsEnv", "multiwalker_legs_2a1w", "multiwalker_legs_4a2w"]
 
@@ -121,12 +121,12 @@ class MultiWalkerLegsEnv(ScenarioEnv):
         super().__init__()
         self.n_walkers = check_positive_int("n_walkers", n_walkers)
         # The start pad is 20 terrain steps and the goal is 10 before the end.
-        if int(terrain_length) != terrain_length or terrain_length < 25:
+        if not finite_number(terrain_length) or int(terrain_length) != terrain_length or terrain_length < 25:
             raise ValueError(f"terrain_length must be an integer >= 25, got {terrain_length!r}")
         self.max_cycles = check_positive_int("max_cycles", max_cycles)
-        if position_noise < 0 or angle_noise < 0:
+        if not all(finite_number(n) and n >= 0 for n in (position_noise, angle_noise)):
             raise ValueError(
-                f"noise levels must be non-negative, got position_noise={position_noise!r}, angle_noise={angle_noise!r}"
+                f"noise levels must be non-negative numbers, got position_noise={position_noise!r}, angle_noise={angle_noise!r}"
             )
         self._check_render_mode(render_mode)
         self.terrain_length = int(terrain_length)

@@ -16,7 +16,7 @@ import numpy as np
 from mpe2._mpe_utils.core import Action, Agent, Landmark, World
 
 from sb3_mqf.envs.mpe import ClassicWorld, MPEParallelEnv, MPEScenario, make_entity
-from sb3_mqf.envs.scenario_env import check_positive_int
+from sb3_mqf.envs.scenario_env import check_positive_int, finite_number
 
 __all__ = [
     "PredatorPreyEnv",
@@ -105,13 +105,13 @@ class PredatorPreyScenario(MPEScenario):
     ) -> None:
         if variant not in VARIANTS:
             raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
-        if not (np.isfinite(view_radius) and view_radius >= 0):
+        if not (finite_number(view_radius) and view_radius >= 0):
             raise ValueError(f"view_radius must be a non-negative number, got {view_radius!r}")
-        if not np.isfinite(capture_reward):
+        if not finite_number(capture_reward):
             raise ValueError(f"capture_reward must be finite, got {capture_reward!r}")
-        if not (np.isfinite(distance_penalty) and distance_penalty >= 0):
+        if not (finite_number(distance_penalty) and distance_penalty >= 0):
             raise ValueError(f"distance_penalty must be a non-negative number, got {distance_penalty!r}")
-        if not (np.isfinite(arena_bound) and arena_bound > self.prey_spawn + 0.05):
+        if not (finite_number(arena_bound) and arena_bound > self.prey_spawn + 0.05):
             raise ValueError(
                 f"arena_bound must exceed the prey's spawn area ({self.prey_spawn}) plus its size, got {arena_bound!r}"
             )

@@ -9,6 +9,8 @@ the particle world (:mod:`sb3_mqf.envs.mpe`) and the walker legs
 
 from __future__ import annotations
 
+import math
+import numbers
 from typing import Any
 
 import gymnasium
@@ -16,7 +18,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-__all__ = ["ScenarioEnv", "StepReturn", "check_positive_int"]
+__all__ = ["ScenarioEnv", "StepReturn", "check_positive_int", "finite_number"]
 
 #: What ``ParallelEnv.step`` returns: observations, rewards, terminations, truncations, infos.
 StepReturn = tuple[
@@ -28,9 +30,15 @@ StepReturn = tuple[
 ]
 
 
+def finite_number(value: Any) -> bool:
+    """Whether ``value`` is a finite real number (not a string, a bool or ``nan``): an env argument
+    given as ``--env-kwargs key:abc`` arrives as the string ``"abc"``."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+
+
 def check_positive_int(name: str, value: Any) -> int:
     """``value`` as an ``int``; a ``ValueError`` naming ``name`` unless it is a positive integer."""
-    if int(value) != value or value < 1:
+    if not finite_number(value) or int(value) != value or value < 1:
         raise ValueError(f"{name} must be a positive integer, got {value!r}")
     return int(value)
 

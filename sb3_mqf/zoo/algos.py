@@ -24,7 +24,7 @@ import importlib
 from dataclasses import dataclass
 from typing import Any
 
-from sb3_mqf.zoo.errors import ZooError
+from sb3_mqf.zoo.errors import ZooError, did_you_mean
 
 __all__ = ["ALGOS", "AlgoSpec", "get_algo", "method_label"]
 
@@ -118,7 +118,9 @@ def get_algo(name: str) -> AlgoSpec:
     try:
         return ALGOS[name]
     except KeyError:
-        raise ZooError(f"unknown algorithm {name!r}; valid algorithms: {', '.join(ALGOS)}") from None
+        raise ZooError(
+            f"unknown algorithm {name!r}{did_you_mean(name, ALGOS)}; valid algorithms: {', '.join(ALGOS)}"
+        ) from None
 
 
 def method_label(algo: str, hyperparams: dict[str, Any]) -> str:

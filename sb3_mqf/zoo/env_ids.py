@@ -16,7 +16,7 @@ import importlib
 from collections.abc import Callable
 from typing import Any
 
-from sb3_mqf.zoo.errors import ZooError, one_line
+from sb3_mqf.zoo.errors import ZooError, did_you_mean, one_line
 
 __all__ = [
     "TRUSTED_PACKAGES",
@@ -64,7 +64,14 @@ def load_env_factory(env_id: str) -> Callable[..., Any]:
         module = importlib.import_module(module_name)
     except ModuleNotFoundError as exc:
         missing = exc.name or module_name
-        raise ZooError(f"--env {env_id!r}: no module named {missing!r} (is its package installed?)") from None
+        where = (
+            ""
+            if module_name == missing or module_name.startswith(f"{missing}.")
+            else f"importing {module_name}: "
+        )
+        raise ZooError(
+            f"--env {env_id!r}: {where}no module named {missing!r} (is its package installed?)"
+        ) from None
     except Exception as exc:  # the module's own code failed
         raise ZooError(f"--env {env_id!r}: importing {module_name} failed: {one_line(exc)}") from None
     obj: Any = module
@@ -120,12 +127,14 @@ def check_env_id(env_id: str, layout: str, algo: str) -> None:
             )
         if env_id not in gym.envs.registry:
             raise ZooError(
-                f"unknown env id {env_id!r}; {algo} runs registered gymnasium ids, e.g. Pendulum-v1"
+                f"unknown env id {env_id!r}{did_you_mean(env_id, gym.envs.registry)}; {algo} runs "
+                "registered gymnasium ids, e.g. Pendulum-v1"
             )
     elif is_factory_id(env_id):
         load_env_factory(env_id)
     elif env_id not in ENV_IDS:
         raise ZooError(
-            f"unknown env id {env_id!r}; valid env ids for {algo}: {', '.join(ENV_IDS)}, "
+            f"unknown env id {env_id!r}{did_you_mean(env_id, ENV_IDS)}; valid env ids for {algo}: "
+            f"{', '.join(ENV_IDS)}, "
             f"or a PettingZoo env as module:callable ({_EXAMPLE})"
         )

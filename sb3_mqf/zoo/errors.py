@@ -10,9 +10,11 @@ other exception.
 
 from __future__ import annotations
 
+import difflib
+from collections.abc import Iterable
 from pathlib import Path
 
-__all__ = ["DamagedFileError", "RunFailedError", "ZooError", "one_line"]
+__all__ = ["DamagedFileError", "RunFailedError", "ZooError", "did_you_mean", "one_line"]
 
 #: the longest message :func:`one_line` keeps of an exception
 MESSAGE_CHARS = 300
@@ -57,3 +59,9 @@ def one_line(exc: BaseException) -> str:
     if isinstance(exc, ZooError):
         return text or type(exc).__name__
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def did_you_mean(name: str, known: Iterable[str]) -> str:
+    """``" (did you mean X?)"`` for the closest of ``known`` to a misspelled ``name``, else ``""``."""
+    close = difflib.get_close_matches(name, list(known), n=1)
+    return f" (did you mean {close[0]}?)" if close else ""

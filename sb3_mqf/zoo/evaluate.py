@@ -194,7 +194,8 @@ def load_model(
     advice = (
         "evaluate its checkpoint with --checkpoint, or train the run again"
         if final
-        else "resume the run (train --resume) to write a new one"
+        else "evaluate the final model (drop --checkpoint), or train --resume, which falls back on "
+        "checkpoint.prev.zip where there is one"
     )
     return load_algorithm(get_algo(config["algo"]).load_class(), path, advice, env=env, device=device)
 
@@ -373,9 +374,7 @@ def add_evaluate_parser(sub: Any) -> None:
     )
     p.add_argument(
         "--stochastic",
-        dest="protocol",
-        action="store_const",
-        const="stochastic",
+        action="store_true",
         help="rl-zoo's: act as in training (epsilon, fresh candidates) = --protocol stochastic, "
         "written to final_evaluation_stochastic.json",
     )
@@ -426,6 +425,10 @@ def evaluate_command(args: Any) -> int:
         raise ZooError(
             "evaluate needs a run folder, or --algo and --env (with -f and --exp-id or --all-seeds)"
         )
+    if getattr(args, "stochastic", False):
+        if args.protocol not in ("starts", "stochastic"):
+            raise ZooError(f"--stochastic is --protocol stochastic, not {args.protocol}: give one of them")
+        args.protocol = "stochastic"
     check_recording(args)
     if args.gif and len(run_dirs) > 1:
         raise ZooError("--gif writes one file: evaluate one run (--exp-id), not --all-seeds")

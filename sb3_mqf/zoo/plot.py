@@ -122,6 +122,13 @@ def plot_command(args: Any) -> int:
     folders = [args.log_folder] if isinstance(args.log_folder, str) else list(args.log_folder)
     runs = find_runs(folders, args.env)
     if args.algos:
+        have = sorted({r.config["algo"] for r in runs})
+        missing = [algo for algo in args.algos if algo not in have]
+        if missing:
+            raise ZooError(
+                f"--algos {' '.join(missing)}: no runs of it under {' '.join(folders)}"
+                f" (runs of: {', '.join(have) or 'none'})"
+            )
         runs = [r for r in runs if r.config["algo"] in args.algos]
     runs = [r for r in runs if r.folder.evaluations_npz.is_file()]
     runs = split_unfinished(runs, args.include_unfinished, "plot")

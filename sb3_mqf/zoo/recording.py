@@ -342,6 +342,12 @@ def check_recording(args: Any) -> None:
         raise ZooError(f"--fps must be >= 1, got {args.fps}")
     if gif and (Path(gif).is_dir() or not Path(gif).parent.is_dir()):
         raise ZooError(f"--gif {gif}: name a file in an existing folder")
+    if gif and Path(gif).suffix.lower() != ".gif":
+        raise ZooError(
+            f"--gif {gif}: name a .gif file (another suffix would keep one frame); --video writes MP4"
+        )
+    if gif:
+        _check_writable("--gif", Path(gif))
     if length is not None and not (gif or video or render):
         raise ZooError(
             f"--video-length {length} sets how long --video, --gif or --render play: add one of them"
@@ -351,10 +357,32 @@ def check_recording(args: Any) -> None:
     folder = getattr(args, "video_folder", None)
     if folder and Path(folder).exists() and not Path(folder).is_dir():
         raise ZooError(f"--video-folder {folder} is a file: name a folder (made if missing)")
+    if folder:
+        try:
+            Path(folder).mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ZooError(
+                f"--video-folder {folder}: cannot be made ({exc.strerror}); name a writable folder"
+            ) from None
+        _check_writable("--video-folder", Path(folder) / ".write-check")
     if video:
         check_video()
     if render:
         check_display()
+
+
+def _check_writable(flag: str, path: Path) -> None:
+    """Refuse a file that could not be written, before any episode is played (a file made by the
+    check is removed again)."""
+    existed = path.exists()
+    try:
+        with open(path, "ab"):
+            pass
+    except OSError as exc:
+        where = path.parent if flag == "--video-folder" else path
+        raise ZooError(f"{flag} {where}: cannot be written ({exc.strerror}); name a writable place") from None
+    if not existed:
+        path.unlink(missing_ok=True)
 
 
 def record(

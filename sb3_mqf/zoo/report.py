@@ -136,6 +136,11 @@ def render_report(
     check_comparable(runs)
     marked = {run.label for run in runs if not run.complete}
     values = cell_values(runs)
+    if not values and not paper:
+        raise ZooError(
+            f"no run under {' '.join(map(str, folders))} has a value yet (named above): evaluate or train them, "
+            "or add --paper for the paper's numbers alone"
+        )
     layout = layouts(runs)
     if table == "all":
         tables = [

@@ -44,7 +44,7 @@ import yaml
 
 from sb3_mqf.zoo import evaluations as _evaluations
 from sb3_mqf.zoo.checkpoints import checkpoint_steps, load_algorithm
-from sb3_mqf.zoo.errors import DamagedFileError, ZooError
+from sb3_mqf.zoo.errors import DamagedFileError, ZooError, one_line
 from sb3_mqf.zoo.locks import RunLock
 from sb3_mqf.zoo.replay_buffer import buffer_steps, restore_replay_buffer, save_replay_buffer
 
@@ -221,8 +221,10 @@ class RunFolder:
             )
         try:
             config = yaml.safe_load(path.read_text())
-        except (yaml.YAMLError, UnicodeDecodeError):
-            config = None
+        except (yaml.YAMLError, UnicodeDecodeError) as exc:
+            raise DamagedFileError(
+                path, one_line(exc), "restore it from a copy (without one, train a new run)"
+            ) from None
         if not isinstance(config, dict) or not {"algo", "env", "hyperparams", "seed"} <= set(config):
             raise ZooError(f"{path} is not a sb3-mqf run config (needs algo, env, hyperparams and seed)")
         if not isinstance(config["hyperparams"], dict) or not isinstance(config["seed"], int):

@@ -139,6 +139,8 @@ def train(args: Any) -> int:
     if args.resume is not None:
         return resume_run(args, command)
     seeds = list(args.seeds) if args.seeds else [args.seed]
+    if any(s < -1 for s in seeds):
+        raise ZooError(f"seed {min(seeds)}: a seed is >= 0, or -1 to draw one (saved in config.yml)")
     repeated = sorted({s for s in seeds if s >= 0 and seeds.count(s) > 1})
     if repeated:
         raise ZooError(
@@ -227,6 +229,13 @@ def resume_run(args: Any, command: str) -> int:
     for run_dir in run_dirs:
         run = RunFolder(run_dir)
         config = run.load_config()
+        for flag, key in (("--algo", "algo"), ("--env", "env")):
+            given = getattr(args, key, None)
+            if args.resume and given and given != config.get(key):
+                raise ZooError(
+                    f"--resume {run_dir}: a run of {key} {config.get(key)}, not {given}; "
+                    f"drop {flag} (the run's config decides) or resume a run of {given}"
+                )
         check_run_env(str(config.get("env", "")), run_dir, getattr(args, "trust_env", False))
         check_callback_trust(
             config["hyperparams"].get("callback"), run_dir, getattr(args, "trust_env", False)

@@ -69,7 +69,10 @@ def origin(path: str, algo: str, env_id: str) -> dict[str, Any]:
     try:
         data, _, _ = load_from_zip_file(model, device="cpu", load_data=True)
     except Exception as exc:  # SB3 raises BadZipFile, KeyError, pickle errors...
-        raise ZooError(f"-i {model}: not a readable model ({one_line(exc)})") from None
+        raise ZooError(
+            f"-i {model}: not a readable model ({one_line(exc)}); start from another file of the run "
+            "(checkpoint.zip, best_model.zip) or a fresh run"
+        ) from None
     data = data or {}
     expected = get_algo(algo).load_class().__name__
     saved_by = data.get("saved_by", expected)
