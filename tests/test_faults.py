@@ -621,9 +621,16 @@ def test_report_names_a_run_it_cannot_value(run, capsys, damage):
     else:
         (RUN / "evaluations.npz").write_bytes(b"not an npz")
     capsys.readouterr()
-    assert main(["report", "-f", "logs"]) == 0
-    err = capsys.readouterr().err
-    assert "leaving out 1 run(s) without a value" in err and str(RUN) in err and "evaluations.npz" in err
+    with pytest.raises(SystemExit) as exc:  # the only run: no table to show, and the line says so
+        main(["report", "-f", "logs"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and len(err) == 2
+    assert (
+        "leaving out 1 run(s) without a value" in err[0]
+        and str(RUN) in err[0]
+        and "evaluations.npz" in err[0]
+    )
+    assert "no run under logs has a value yet" in err[1] and "--paper for the paper's numbers alone" in err[1]
 
 
 @pytest.mark.parametrize("value", ["0", "-1", "(0, 'step')", "(1, 'week')"])
@@ -893,18 +900,7 @@ def test_a_config_that_is_not_yaml_is_named_damaged(run, capsys):
     _fails(["evaluate", str(run), "-n", "1"], capsys, "config.yml is damaged", "restore it from a copy")
 
 
-def test_report_and_plot_name_what_they_cannot_show(run, capsys):
+def test_plot_names_an_algorithm_without_runs(run, capsys):
     _fails(
         ["plot", "--algos", "nosuch", "-o", "p.png"], capsys, "--algos nosuch: no runs of it", "runs of: mqf"
-    )
-    # the only run, interrupted and kept with --include-unfinished, without any evaluation yet:
-    # the lines that name what is left out, then the error
-    (run / "evaluations.npz").unlink()
-    capsys.readouterr()
-    with pytest.raises(SystemExit) as exc:
-        main(["report", "--include-unfinished"])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert exc.value.code == 2 and "leaving out 1 run(s) without a value" in err[-2]
-    assert (
-        "no run under logs has a value yet" in err[-1] and "--paper for the paper's numbers alone" in err[-1]
     )
