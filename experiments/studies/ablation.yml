@@ -99,6 +99,13 @@ arms:
     hyperparams:
       - loss:huber
       - stored_action_scale:1.0
+  # IQF-authors without that defect at its own (MSE) loss: with the three cells above, a 2 x 2 of
+  # the loss and the stored actions' scale on independent learners (does Huber help without it?).
+  iqf_authors_unscaled:
+    algo: iqf_authors
+    label: IQF-authors, unscaled stored actions
+    hyperparams:
+      - stored_action_scale:1.0
   s01:
     algo: mqf_authors
     label: Screen 01 (APAAAPPPAPP)
@@ -224,7 +231,7 @@ lines:
     env: LandmarkCapture-5A5L-v0
     budget: 50000
     seeds: 3
-    arms: [a_joint_minibatches, a_terminal_any, a_mse, a_no_reward_clip, a_linear_epsilon, a_uniform_warmup, a_unscaled_actions, a_tau_0.005, a_3_layers, a_no_norm_scaling, a_1000_samples, p_huber, iqf_huber, iqf_authors_huber, iqf_authors_huber_unscaled]
+    arms: [a_joint_minibatches, a_terminal_any, a_mse, a_no_reward_clip, a_linear_epsilon, a_uniform_warmup, a_unscaled_actions, a_tau_0.005, a_3_layers, a_no_norm_scaling, a_1000_samples, p_huber, iqf_huber, iqf_authors_huber, iqf_authors_huber_unscaled, iqf_authors_unscaled]
   - tier: screen
     env: LandmarkCapture-5A5L-v0
     budget: 50000
