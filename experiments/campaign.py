@@ -20,7 +20,7 @@ again. Within a line the seeds are interleaved across arms (seed 0 of each, then
 so a campaign stopped early has balanced seeds; two cells run at a time (``--jobs``), one
 thread each. ``list`` says what each cell left should take: the median training time of the
 study's collected cells of the same arm, env and budget. ``run --deadline HH:MM`` starts a cell
-only if that time (none known: nothing) still ends by then, so a campaign on a wall-clock
+only if that time (zero where none is known) still ends by then, so a campaign on a wall-clock
 allocation leaves no cell half run; a cell to resume counts its whole time.
 
     python experiments/campaign.py list experiments/studies/reproduction.yml [--tier 1 2] [--only ENV_ID]

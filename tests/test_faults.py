@@ -902,5 +902,8 @@ def test_a_config_that_is_not_yaml_is_named_damaged(run, capsys):
 
 def test_plot_names_an_algorithm_without_runs(run, capsys):
     _fails(
-        ["plot", "--algos", "nosuch", "-o", "p.png"], capsys, "--algos nosuch: no runs of it", "runs of: mqf"
+        ["plot", "--algos", "nosuch", "-o", "p.png"],
+        capsys,
+        "--algos nosuch: no such runs under",
+        "runs of: mqf",
     )

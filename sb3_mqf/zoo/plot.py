@@ -126,7 +126,7 @@ def plot_command(args: Any) -> int:
         missing = [algo for algo in args.algos if algo not in have]
         if missing:
             raise ZooError(
-                f"--algos {' '.join(missing)}: no runs of it under {' '.join(folders)}"
+                f"--algos {' '.join(missing)}: no such runs under {' '.join(folders)}"
                 f" (runs of: {', '.join(have) or 'none'})"
             )
         runs = [r for r in runs if r.config["algo"] in args.algos]
