@@ -347,7 +347,7 @@ def check_recording(args: Any) -> None:
             f"--gif {gif}: name a .gif file (another suffix would keep one frame); --video writes MP4"
         )
     if gif:
-        _check_writable("--gif", Path(gif))
+        _check_writable("--gif", gif, Path(gif))
     if length is not None and not (gif or video or render):
         raise ZooError(
             f"--video-length {length} sets how long --video, --gif or --render play: add one of them"
@@ -364,25 +364,24 @@ def check_recording(args: Any) -> None:
             raise ZooError(
                 f"--video-folder {folder}: cannot be made ({exc.strerror}); name a writable folder"
             ) from None
-        _check_writable("--video-folder", Path(folder) / ".write-check")
+        _check_writable("--video-folder", folder, Path(folder) / ".write-check")
     if video:
         check_video()
     if render:
         check_display()
 
 
-def _check_writable(flag: str, path: Path) -> None:
-    """Refuse a file that could not be written, before any episode is played (a file made by the
-    check is removed again)."""
-    existed = path.exists()
+def _check_writable(flag: str, given: str, probe: Path) -> None:
+    """Refuse ``flag given`` when the file ``probe`` cannot be opened for writing, before any
+    episode is played (a file made by the check is removed again)."""
+    existed = probe.exists()
     try:
-        with open(path, "ab"):
+        with open(probe, "ab"):
             pass
     except OSError as exc:
-        where = path.parent if flag == "--video-folder" else path
-        raise ZooError(f"{flag} {where}: cannot be written ({exc.strerror}); name a writable place") from None
+        raise ZooError(f"{flag} {given}: cannot be written ({exc.strerror}); name a writable place") from None
     if not existed:
-        path.unlink(missing_ok=True)
+        probe.unlink(missing_ok=True)
 
 
 def record(

@@ -29,7 +29,7 @@ from sb3_mqf.zoo.job import INTERRUPTED, TrainJob, run_job, tensorboard_folder
 from sb3_mqf.zoo.run_folder import CHECKPOINT, RunFolder
 from sb3_mqf.zoo.runs import allocate_run_dirs, find_run, latest_run_of_each_seed
 from sb3_mqf.zoo.tracking import tracking_settings
-from sb3_mqf.zoo.trained_agent import check_start, origin
+from sb3_mqf.zoo.trained_agent import check_start, origin, run_mismatch
 
 __all__ = [
     "INTERRUPTED",
@@ -229,13 +229,13 @@ def resume_run(args: Any, command: str) -> int:
     for run_dir in run_dirs:
         run = RunFolder(run_dir)
         config = run.load_config()
-        for flag, key in (("--algo", "algo"), ("--env", "env")):
-            given = getattr(args, key, None)
-            if args.resume and given and given != config.get(key):
-                raise ZooError(
-                    f"--resume {run_dir}: a run of {key} {config.get(key)}, not {given}; "
-                    f"drop {flag} (the run's config decides) or resume a run of {given}"
-                )
+        mismatch = run_mismatch(config, args.algo, args.env) if args.resume else None
+        if mismatch is not None:
+            key, found, given = mismatch
+            raise ZooError(
+                f"--resume {run_dir}: a run of {key} {found}, not {given}; "
+                f"drop --{key} (the run's config decides) or resume a run of {given}"
+            )
         check_run_env(str(config.get("env", "")), run_dir, getattr(args, "trust_env", False))
         check_callback_trust(
             config["hyperparams"].get("callback"), run_dir, getattr(args, "trust_env", False)

@@ -19,7 +19,7 @@ from typing import Any
 from sb3_mqf.zoo.errors import ZooError, one_line
 from sb3_mqf.zoo.run_folder import REPLAY_BUFFER, REPLAY_BUFFER_PREV, RunFolder
 
-__all__ = ["ContinuedSchedule", "check_start", "continue_schedules", "origin", "start_from"]
+__all__ = ["ContinuedSchedule", "check_start", "continue_schedules", "origin", "run_mismatch", "start_from"]
 
 #: the model's schedules that :func:`continue_schedules` moves on (those a class has)
 _SCHEDULES = ("lr_schedule", "exploration_schedule", "critic_lr_schedule")
@@ -46,6 +46,15 @@ def _model_file(path: str) -> tuple[Path, dict[str, Any] | None]:
     return given, folder.load_config() if folder.is_run() else None
 
 
+def run_mismatch(config: dict[str, Any], algo: str | None, env_id: str | None) -> tuple[str, str, str] | None:
+    """The first of ``algo`` and ``env_id`` (``None``: not given) that is not the run's:
+    ``(key, the run's value, the given one)``, the key being the flag's name too."""
+    for key, given in (("algo", algo), ("env", env_id)):
+        if given and str(config.get(key)) != given:
+            return key, str(config.get(key)), given
+    return None
+
+
 def origin(path: str, algo: str, env_id: str) -> dict[str, Any]:
     """Where ``-i PATH`` starts a run of ``algo`` on ``env_id``: the model file, its SB3 step counter,
     its run folder and the replay buffer of the same step beside it (``None`` where there is none).
@@ -58,14 +67,13 @@ def origin(path: str, algo: str, env_id: str) -> dict[str, Any]:
     from sb3_mqf.zoo.replay_buffer import buffer_steps
 
     model, config = _model_file(path)
-    if config is not None:
-        for key, value in (("algo", algo), ("env", env_id)):
-            if str(config[key]) != value:
-                flag = "--algo" if key == "algo" else "--env"
-                raise ZooError(
-                    f"-i {path}: a run of {key} {config[key]}, not {value}; pass {flag} {config[key]} "
-                    "(a saved agent continues on its own algorithm and env)"
-                )
+    mismatch = run_mismatch(config, algo, env_id) if config is not None else None
+    if mismatch is not None:
+        key, found, given = mismatch
+        raise ZooError(
+            f"-i {path}: a run of {key} {found}, not {given}; pass --{key} {found} "
+            "(a saved agent continues on its own algorithm and env)"
+        )
     try:
         data, _, _ = load_from_zip_file(model, device="cpu", load_data=True)
     except Exception as exc:  # SB3 raises BadZipFile, KeyError, pickle errors...
