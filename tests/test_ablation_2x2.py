@@ -38,6 +38,45 @@ def test_a_run_joins_its_cell_by_its_settings(algo, tokens, cell):
     assert two_by_two.cell_of(algo, hyperparams) == cell
 
 
+@pytest.mark.parametrize(
+    ("algo", "tokens", "cell"),
+    [
+        ("iqf_authors", [], ("scaled", "mse")),
+        ("iqf_authors", ["loss:huber"], ("scaled", "huber")),
+        ("iqf_authors", ["stored_action_scale:1.0"], ("unscaled", "mse")),
+        ("iqf_authors", ["loss:huber", "stored_action_scale:1.0"], ("unscaled", "huber")),
+        ("iqf_authors", ["stored_action_scale:2.0"], None),  # neither the authors' scale nor none
+        ("iqf_authors", ["stored_action_scale:1.0", "tau:0.005"], None),
+        ("mqf_authors", [], None),  # the scale design is on independent learners only
+    ],
+)
+def test_a_run_joins_its_scale_cell_by_its_loss_and_stored_action_scale(algo, tokens, cell):
+    hyperparams, _ = prepare(algo, ENV, tokens, n_timesteps=50_000)
+    assert two_by_two.cell_of(algo, hyperparams, design="scale") == cell
+
+
+def test_the_scale_design_over_the_committed_runs_tells_the_scaling_at_huber_by_welchs_test(capsys):
+    folders = [str(ROOT / "results/ablation"), str(ROOT / "results/authors_settings")]
+    finals = {
+        arm: [
+            json.loads(path.read_text())["metrics"]["reward"]["mean"]
+            for path in sorted((ROOT / "results/ablation/5a5l" / arm).glob("seed*/final_evaluation.json"))
+        ]
+        for arm in ("iqf_authors_huber", "iqf_authors_huber_unscaled")
+    }
+    assert all(len(values) >= 2 for values in finals.values())
+    assert two_by_two.main(["-f", *folders, "--design", "scale"]) == 0
+    out = capsys.readouterr().out
+    scaled, unscaled = (np.array(finals[arm]) for arm in ("iqf_authors_huber", "iqf_authors_huber_unscaled"))
+    assert (
+        f"| iqf_authors_huber_unscaled | unscaled | huber | {len(unscaled)} | {unscaled.mean():.2f} ±" in out
+    )
+    welch = stats.ttest_ind(scaled, unscaled, equal_var=False)
+    row = next(line for line in out.splitlines() if line.startswith("| the scaling, at Huber"))
+    assert f"| {scaled.mean() - unscaled.mean():+.2f} |" in row and f"| {fmt_p(welch.pvalue)} |" in row
+    assert "--design scale" in out.splitlines()[0]
+
+
 def test_a_two_cell_contrast_is_welchs_test_and_the_interaction_its_four_cell_form():
     rng = np.random.default_rng(0)
     cells = [rng.normal(mean, sd, n) for mean, sd, n in [(200, 20, 4), (170, 3, 3), (185, 5, 3), (190, 2, 4)]]
@@ -99,7 +138,7 @@ def test_runs_of_one_label_and_seed_in_two_cells_count_in_each(tmp_path, capsys)
 def test_no_run_of_any_cell_is_one_line_and_exit_2(tmp_path, capsys):
     assert two_by_two.main(["-f", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith("ablation_2x2: no complete run of the 2 x 2's cells") and "\n" not in err
+    assert err.startswith("ablation_2x2: no complete run of the update 2 x 2's cells") and "\n" not in err
 
 
 def test_a_metric_no_run_records_is_named_in_one_line(capsys):

@@ -165,10 +165,11 @@ class JointReplayBuffer(ReplayBuffer):
             next_obs = self.next_observations[t, env_inds]
         agent_dones = self.dones[t, env_inds] * (1.0 - self.timeouts[t, env_inds])  # [B, n_agents]
 
+        # Box observations only (the agents' layout), so normalising keeps an array.
         data = (
-            self._normalize_obs(self.observations[t, env_inds], env),
+            cast(np.ndarray, self._normalize_obs(self.observations[t, env_inds], env)),
             self.actions[t, env_inds],
-            self._normalize_obs(next_obs, env),
+            cast(np.ndarray, self._normalize_obs(next_obs, env)),
             self._normalize_reward(self.rewards[t, env_inds], env),
             agent_dones.max(axis=1, keepdims=True),
             agent_dones,

@@ -56,7 +56,6 @@ from sb3_mqf.zoo.env_ids import check_run_env
 from sb3_mqf.zoo.errors import ZooError
 from sb3_mqf.zoo.evaluations import final_evaluation, summarize
 from sb3_mqf.zoo.recording import (
-    GifSink,
     Playback,
     Sink,
     add_recording_arguments,
@@ -86,7 +85,6 @@ __all__ = [
     "evaluate_run",
     "load_model",
     "record_episodes",
-    "write_gif",
 ]
 
 #: ``--protocol`` -> what it plays (see the module docstring).
@@ -305,20 +303,6 @@ def record_episodes(
     finally:
         for sink in sinks:
             sink.close(complete)
-
-
-def write_gif(
-    run_dir: str | Path,
-    path: str | Path,
-    seed: int = 0,
-    fps: int = 20,
-    checkpoint: bool = False,
-    model_name: str | None = None,
-) -> int:
-    """Write an animation of one greedy episode, captioned with the step and team reward; returns the
-    frame count."""
-    name = model_name or (CHECKPOINT if checkpoint else None)
-    return len(record_episodes(run_dir, [GifSink(path, fps)], seed, name).captions)
 
 
 def _fmt(value: float) -> str:

@@ -110,7 +110,7 @@ class GifSink:
         import imageio
 
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        imageio.mimsave(str(self.path), self.frames, duration=1000.0 / self.fps, loop=0)  # type: ignore[arg-type]
+        imageio.mimsave(str(self.path), self.frames, duration=1000.0 / self.fps, loop=0)
 
 
 def check_video() -> None:
