@@ -41,8 +41,6 @@ from sb3_mqf.zoo.stats import mean_ci
 ENV = "LandmarkCapture-5A5L-v0"
 #: Settings that may differ from the preset in every design: the loss and the budget.
 FREE_KEYS = {"loss", "n_timesteps", "full_n_timesteps", "exploration_fraction"}
-#: The stored actions' scale of a run without the authors' scaling.
-UNSCALED = 1.0
 
 
 @dataclass(frozen=True)
@@ -56,8 +54,10 @@ class Design:
     contrasts: dict[str, tuple[float, ...]]
     #: The presets whose runs fill the cells.
     algos: frozenset[str]
-    #: A setting beside the loss that the first factor varies (``None``: the factor is the algorithm).
+    #: A setting beside the loss that the first factor varies (``None``: the factor is the algorithm),
+    #: and its value at each level (``None``: the preset's own value).
     key: str | None = None
+    key_values: dict[str, Any] | None = None
 
 
 DESIGNS = {
@@ -102,6 +102,7 @@ DESIGNS = {
         },
         algos=frozenset({"iqf_authors"}),
         key="stored_action_scale",
+        key_values={"scaled": None, "unscaled": 1.0},
     ),
 }
 #: The default design's cells and contrasts.
@@ -128,11 +129,13 @@ def cell_of(
     ):
         return None
     level = algo
-    if spec.key is not None:
-        scale = hyperparams.get(spec.key, preset.get(spec.key))
-        if scale not in (preset.get(spec.key), UNSCALED):
+    if spec.key is not None and spec.key_values is not None:
+        own = preset.get(spec.key)
+        value = hyperparams.get(spec.key, own)
+        named = [name for name, v in spec.key_values.items() if value == (own if v is None else v)]
+        if not named:
             return None
-        level = "scaled" if scale == preset.get(spec.key) else "unscaled"
+        level = named[0]
     loss = str(hyperparams.get("loss", preset.get("loss", "mse")))
     return (level, loss) if (level, loss) in spec.cells else None
 
