@@ -243,5 +243,5 @@ lines:
   - tier: walkers
     env: MultiWalkerLegs-2A1W-v0
     budget: 1000000
-    seeds: 3
+    seeds: 5
     arms: [iqf_authors_huber]
