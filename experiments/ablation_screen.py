@@ -42,6 +42,7 @@ from pydoe import pbdesign
 from sb3_mqf.zoo.algos import get_algo
 from sb3_mqf.zoo.build import prepare
 from sb3_mqf.zoo.errors import ZooError
+from sb3_mqf.zoo.files import write_output
 from sb3_mqf.zoo.hyperparams import parse_overrides
 from sb3_mqf.zoo.runs import Run, find_runs
 from sb3_mqf.zoo.safe_eval import safe_eval
@@ -312,12 +313,9 @@ def print_table(prog: str, make: Callable[[Sequence[str], str, str], str], args:
     print(table, end="")
     if args.output:
         try:
-            Path(args.output).write_text(table)
-        except OSError as exc:
-            print(
-                f"{prog}: -o {args.output}: {exc.strerror or exc}; give a file in a writable folder",
-                file=sys.stderr,
-            )
+            write_output(args.output, lambda tmp: tmp.write_text(table))
+        except ZooError as exc:
+            print(f"{prog}: {exc}", file=sys.stderr)
             return 2
     return 0
 

@@ -172,6 +172,8 @@ def parse_deadline(text: str, now: datetime | None = None) -> float:
                 moment += timedelta(days=1)
         else:
             moment = datetime.fromisoformat(text)
+            if moment.tzinfo is not None:  # a time with its UTC offset: the same moment on this clock
+                moment = moment.astimezone().replace(tzinfo=None)
     except ValueError:
         moment = None
     if moment is None:
@@ -218,6 +220,8 @@ def load_study(path: str | Path) -> Study:
     for name, spec in (data.get("arms") or {}).items():
         if not isinstance(spec, dict) or not isinstance(spec.get("algo"), str) or set(spec) - ARM_KEYS:
             raise _fail(path, f"arms: {name}", f"expected a mapping of {sorted(ARM_KEYS)} with an algo")
+        if spec["algo"] not in ALGOS:
+            raise _fail(path, f"arms: {name}", f"algo {spec['algo']!r} is not one of {', '.join(ALGOS)}")
         hyperparams = _tokens(path, f"arms: {name}", spec.get("hyperparams"))
         arms[str(name)] = Arm(str(name), spec["algo"], spec.get("label"), hyperparams)
     cells = []
@@ -226,9 +230,9 @@ def load_study(path: str | Path) -> Study:
         if not isinstance(line, dict) or set(line) - LINE_KEYS:
             raise _fail(path, where, f"expected a mapping of {sorted(LINE_KEYS)}, got {line!r}")
         env, budget, seeds, names = line.get("env"), line.get("budget"), line.get("seeds"), line.get("arms")
-        if not isinstance(env, str) or not isinstance(budget, int) or budget <= 0:
+        if not isinstance(env, str) or type(budget) is not int or budget <= 0:
             raise _fail(path, where, "needs env (an env id) and budget (env steps > 0)")
-        if not isinstance(seeds, int) or seeds <= 0:
+        if type(seeds) is not int or seeds <= 0:
             raise _fail(path, where, f"seeds must be a count > 0 (seeds 0 .. seeds-1), got {seeds!r}")
         if not isinstance(names, list) or not names:
             raise _fail(path, where, "arms must be a non-empty list of arm or algorithm names")
@@ -245,6 +249,8 @@ def load_study(path: str | Path) -> Study:
                 wanted = "true or false" if flag else "a whole number > 0"
                 raise _fail(path, where, f"{key} must be {wanted}, got {value!r}")
         hyperparams = _tokens(path, where, line.get("hyperparams"))
+        if len(set(map(str, names))) < len(names):
+            raise _fail(path, where, f"arms lists an arm twice: {names}")
         for seed in range(seeds):
             for name in names:
                 arm = arms.get(name, Arm(name, name))

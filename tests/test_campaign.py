@@ -7,7 +7,7 @@ from __future__ import annotations
 import gzip
 import json
 import subprocess
-from datetime import datetime, timedelta
+from datetime import datetime, timedelta, timezone
 from pathlib import Path
 
 import campaign
@@ -119,6 +119,22 @@ def test_the_cells_interleave_seeds_across_arms_and_collected_ones_are_left_out(
         (
             "out: r\nlogs: l\nlines: [{env: E, budget: 10, seeds: 2, arms: [mqf]}, {env: E, budget: 20, seeds: 1, arms: [mqf]}]\n",
             "line 2: mqf on E, seed 0 is a cell of an earlier line too",
+        ),
+        (
+            "out: r\nlogs: l\narms: {x: {algo: nosuch}}\nlines: [{env: E, budget: 10, seeds: 1, arms: [x]}]\n",
+            "arms: x: algo 'nosuch' is not one of",
+        ),
+        (
+            "out: r\nlogs: l\nlines: [{env: E, budget: true, seeds: 1, arms: [mqf]}]\n",
+            "budget (env steps > 0)",
+        ),
+        (
+            "out: r\nlogs: l\nlines: [{env: E, budget: 10, seeds: true, arms: [mqf]}]\n",
+            "seeds must be a count",
+        ),
+        (
+            "out: r\nlogs: l\nlines: [{env: E, budget: 10, seeds: 1, arms: [mqf, mqf]}]\n",
+            "line 1: arms lists an arm twice",
         ),
     ],
 )
@@ -308,6 +324,8 @@ def test_a_deadline_is_the_next_such_time_or_a_date_and_time_to_come():
     assert campaign.parse_deadline("19:30", now) == datetime(2026, 12, 18, 19, 30).timestamp()
     assert campaign.parse_deadline("7:05", now) == datetime(2026, 12, 19, 7, 5).timestamp()
     assert campaign.parse_deadline("2026-12-20T01:00", now) == datetime(2026, 12, 20, 1, 0).timestamp()
+    with_offset = datetime(2026, 12, 20, 1, 0, tzinfo=timezone(timedelta(hours=1)))  # the same moment
+    assert campaign.parse_deadline(with_offset.isoformat(), now) == with_offset.timestamp()
     for text, fragment in (
         ("25:00", "expected HH:MM"),
         ("soon", "expected HH:MM"),

@@ -633,7 +633,7 @@ def test_report_names_a_run_it_cannot_value(run, capsys, damage):
     assert "no run under logs has a value yet" in err[1] and "--paper for the paper's numbers alone" in err[1]
 
 
-@pytest.mark.parametrize("value", ["0", "-1", "(0, 'step')", "(1, 'week')"])
+@pytest.mark.parametrize("value", ["0", "-1", "(0, 'step')", "(1, 'week')", "[1]"])
 def test_a_train_freq_sb3_would_assert_on_is_one_line(value, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     _fails([*TRAIN, "-n", "100", "--hyperparams", *TINY, f"train_freq:{value}"], capsys, "train_freq=")
@@ -906,4 +906,125 @@ def test_plot_names_an_algorithm_without_runs(run, capsys):
         capsys,
         "--algos nosuch: no such runs under",
         "runs of: mqf",
+    )
+
+
+# -- 9. outputs, resumed runs and config fields -----------------------------------------------
+
+
+def _complete(run_dir: Path, **fields) -> None:
+    config = {**_config(run_dir), "status": "complete", **fields}
+    (run_dir / "config.yml").write_text(yaml.safe_dump(config))
+
+
+def _full_disk_after(limit: int):
+    """A write that puts ``limit`` bytes on disk, then fails as a full disk does."""
+
+    def write(path, data, *args, **kwargs):
+        Path(path).write_bytes(data[:limit] if isinstance(data, bytes) else data[:limit].encode())
+        raise OSError(28, "No space left on device")
+
+    return write
+
+
+def test_a_failed_report_or_plot_write_leaves_the_old_file_and_names_it(run, capsys, monkeypatch):
+    _complete(run)
+    Path("report.md").write_text("the old report\n")
+    Path("curve.png").write_bytes(b"the old figure")
+    with monkeypatch.context() as patch:
+        patch.setattr(Path, "write_text", lambda self, data, *a, **k: _full_disk_after(4)(self, data))
+        _fails(["report", "-o", "report.md"], capsys, "-o report.md", "No space left", "as it was")
+    from matplotlib.figure import Figure
+
+    with monkeypatch.context() as patch:
+        patch.setattr(Figure, "savefig", lambda self, path, *a, **k: _full_disk_after(4)(path, b"PNG..."))
+        _fails(["plot", "--env", ENV, "-o", "curve.png"], capsys, "-o curve.png", "No space left")
+    assert Path("report.md").read_text() == "the old report\n"
+    assert Path("curve.png").read_bytes() == b"the old figure"
+    assert sorted(p.name for p in Path(".").iterdir()) == ["curve.png", "logs", "report.md"]  # no temporaries
+
+
+def test_plot_writes_the_image_format_its_output_names(run, capsys):
+    _complete(run)
+    assert main(["plot", "--env", ENV, "-o", "curve.pdf"]) == 0
+    assert Path("curve.pdf").read_bytes().startswith(b"%PDF")
+    assert main(["plot", "-o", "figures"]) == 0  # no image suffix: a folder
+    assert (Path("figures") / f"{ENV}_reward.png").is_file()
+
+
+@pytest.mark.parametrize(
+    "flags",
+    [
+        ["--hyperparams", "batch_size:64"],
+        ["--conf-file", "other.yml"],
+        ["--eval-freq", "50"],
+        ["--eval-episodes", "3"],
+        ["--save-freq", "100"],
+        ["--seed", "9"],
+    ],
+)
+def test_a_resumed_run_refuses_the_flags_it_would_ignore(run, capsys, flags):
+    before = (run / "config.yml").read_text()
+    _fails(
+        ["train", "--resume", str(run), "-n", "200", *flags], capsys, flags[0], "a resumed run keeps those"
+    )
+    assert (run / "config.yml").read_text() == before
+
+
+@pytest.mark.parametrize(
+    ("override", "fragment"),
+    [
+        ("buffer_size:abc", "buffer_size must be a positive integer, got 'abc'"),
+        ("learning_starts:abc", "learning_starts must be an integer >= 0, got 'abc'"),
+        ("learning_starts:-5", "learning_starts must be an integer >= 0, got -5"),
+        ("full_n_timesteps:abc", "full_n_timesteps must be a positive integer"),
+    ],
+)
+def test_a_count_that_is_not_one_is_named_before_any_folder(
+    tmp_path, monkeypatch, capsys, override, fragment
+):
+    monkeypatch.chdir(tmp_path)
+    _fails([*TRAIN, "-n", "100", "--hyperparams", *TINY, override], capsys, fragment)
+    assert not Path("logs").exists()
+
+
+def test_a_damaged_final_evaluation_leaves_its_run_out_of_the_report_by_name(run, capsys):
+    _complete(run)
+    other = run.with_name(f"{ENV}_2")
+    shutil.copytree(run, other)
+    _complete(other, seed=4)
+    (other / "final_evaluation.json").write_text("{not json")
+    capsys.readouterr()
+    assert main(["report"]) == 0
+    out, err = capsys.readouterr()
+    assert "(n=1)" in out and err.count("\n") == 1
+    assert f"leaving out 1 run(s): {other / 'final_evaluation.json'} is damaged" in err
+
+
+@pytest.mark.parametrize(
+    ("fields", "fragment"),
+    [
+        ({"timesteps": None}, "timesteps.env_steps.n_timesteps"),
+        ({"timesteps": {"env_steps": {"n_timesteps": "many"}}}, "timesteps.env_steps.n_timesteps"),
+        ({"hyperparams": {"env_kwargs": 5}}, "(its env_kwargs too)"),
+    ],
+)
+def test_a_config_field_of_the_wrong_shape_is_one_line_naming_config_yml(run, capsys, fields, fragment):
+    config = _config(run)
+    for key, value in fields.items():
+        config[key] = {**config[key], **value} if key == "hyperparams" else value
+    (run / "config.yml").write_text(yaml.safe_dump(config))
+    for argv in (
+        ["report"],
+        ["evaluate", str(run), "--checkpoint", "-n", "1"],
+        ["train", "--resume", str(run)],
+    ):
+        _fails(argv, capsys, str(run / "config.yml"), fragment)
+
+
+def test_evaluate_of_a_run_folder_refuses_the_flags_that_find_a_run(run, capsys):
+    _fails(
+        ["evaluate", str(run), "--algo", "iqf", "--exp-id", "7", "-f", "elsewhere"],
+        capsys,
+        "--algo, --exp-id, -f: these find a run",
     )

@@ -84,7 +84,7 @@ class IQF(QF):
         device: th.device | str = "auto",
         _init_setup_model: bool = True,
     ) -> None:
-        if isinstance(train_freq, tuple) and str(train_freq[1]).startswith("episode"):
+        if isinstance(train_freq, tuple) and len(train_freq) > 1 and str(train_freq[1]).startswith("episode"):
             raise ValueError(
                 f"train_freq={train_freq!r}: on the agents layout SB3 counts one episode per agent, "
                 "so give train_freq in steps (an int or (n, 'step'))"

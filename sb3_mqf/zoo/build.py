@@ -119,21 +119,33 @@ def check_values(
             raise ZooError(f"{where}: entry {env_id!r}: {key}={value!r} must be a dict, e.g. {key}:dict(...)")
 
 
+#: Counts of a YAML entry and the least value each may take.
+COUNTS = {
+    "n_timesteps": 1,
+    "full_n_timesteps": 1,
+    "n_envs": 1,
+    "n_eval_envs": 1,
+    "buffer_size": 1,
+    "learning_starts": 0,
+}
+
+
 def check_counts(
     hyperparams: dict[str, Any], env_id: str, path: str | Path, sources: dict[str, str] | None = None
 ) -> None:
-    """Refuse an ``n_timesteps``, ``n_envs`` or ``n_eval_envs`` that is not a positive integer (the
-    constructor checks the rest).
+    """Refuse a count (``n_timesteps``, ``n_envs``, ``buffer_size``, ``learning_starts``, ...) that is
+    not an integer in range, before it is converted to SB3's units (the constructor checks the rest).
 
     :raises ZooError: naming the key, where it was set and the value
     """
-    for key in ("n_timesteps", "n_envs", "n_eval_envs"):
-        value = hyperparams.get(key, 1)
+    for key, least in COUNTS.items():
+        value = hyperparams.get(key, 1)  # an absent key: the constructor's default
         if isinstance(value, float) and value.is_integer():
             value = hyperparams[key] = int(value)
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        if isinstance(value, bool) or not isinstance(value, int) or value < least:
             where = (sources or {}).get(key, path)
-            raise ZooError(f"{where}: entry {env_id!r}: {key} must be a positive integer, got {value!r}")
+            want = "a positive integer" if least == 1 else f"an integer >= {least}"
+            raise ZooError(f"{where}: entry {env_id!r}: {key} must be {want}, got {value!r}")
 
 
 def env_layout(algo: str) -> str:
@@ -222,8 +234,8 @@ def build_model(
             "(environment steps): no gradient step would be taken; lower learning_starts or raise -n"
         )
     cls = get_algo(algo).load_class()
-    policy, kwargs = algo_kwargs(cls, hyperparams, indices_per_copy(venv), venv.action_space)
     try:
+        policy, kwargs = algo_kwargs(cls, hyperparams, indices_per_copy(venv), venv.action_space)
         return cls(
             policy, venv, seed=seed, device=device, tensorboard_log=tensorboard_log, verbose=verbose, **kwargs
         )

@@ -36,7 +36,8 @@ from sb3_mqf.common.evaluation import collect_episodes, record_evaluation
 from sb3_mqf.common.utils import indices_per_copy
 from sb3_mqf.zoo.checkpoints import checkpoint_steps
 from sb3_mqf.zoo.errors import DamagedFileError, ZooError, one_line
-from sb3_mqf.zoo.run_folder import RunFolder, atomic_write
+from sb3_mqf.zoo.files import atomic_write
+from sb3_mqf.zoo.run_folder import RunFolder
 
 __all__ = [
     "TRUSTED_CALLBACK_PACKAGES",

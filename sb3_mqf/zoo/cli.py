@@ -26,7 +26,7 @@ from sb3_mqf.zoo.report import report_command
 from sb3_mqf.zoo.study import PRUNERS, SAMPLERS
 from sb3_mqf.zoo.sweep import DEFAULT_MAX_RETRIES, sweep_command
 from sb3_mqf.zoo.tracking import TRACKERS
-from sb3_mqf.zoo.train import train
+from sb3_mqf.zoo.train import EVAL_EPISODES, EVAL_FREQ, train
 
 __all__ = ["build_parser", "main"]
 
@@ -56,9 +56,11 @@ def _shared() -> tuple[argparse.ArgumentParser, argparse.ArgumentParser]:
     common.add_argument("--device", default="auto", help="torch device (auto, cpu, cuda)")
     runs = argparse.ArgumentParser(add_help=False)
     runs.add_argument(
-        "--eval-freq", type=int, default=10_000, help="evaluate every N env steps (<= 0: at the end)"
+        "--eval-freq", type=int, default=EVAL_FREQ, help="evaluate every N env steps (<= 0: at the end)"
     )
-    runs.add_argument("--eval-episodes", type=int, default=10, help="greedy test episodes per evaluation")
+    runs.add_argument(
+        "--eval-episodes", type=int, default=EVAL_EPISODES, help="greedy test episodes per evaluation"
+    )
     return common, runs
 
 

@@ -398,6 +398,17 @@ def evaluate_command(args: Any) -> int:
     if args.run_dir is not None:
         if getattr(args, "all_seeds", False):
             raise ZooError("--all-seeds takes --algo and --env (with -f), not a run folder")
+        given = (
+            ("--algo", args.algo),
+            ("--env", args.env),
+            ("--exp-id", args.exp_id),
+            ("-f", args.log_folder != "logs"),
+        )
+        if finders := [flag for flag, value in given if value]:
+            raise ZooError(
+                f"{', '.join(finders)}: these find a run; {args.run_dir} names it already (drop them, or "
+                "drop the run folder)"
+            )
         run_dirs = [Path(args.run_dir)]
     elif args.algo and args.env:
         get_algo(args.algo)

@@ -18,7 +18,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 from sb3_mqf.common.utils import indices_per_copy
 from sb3_mqf.common.vec_env.parallel_env import EPISODE_KEYS
 from sb3_mqf.zoo.errors import DamagedFileError, one_line
-from sb3_mqf.zoo.run_folder import RunFolder, atomic_write
+from sb3_mqf.zoo.files import atomic_write
+from sb3_mqf.zoo.run_folder import RunFolder
 
 __all__ = ["MONITOR_STEPS", "MonitorCallback", "read_monitors", "trim_monitors"]
 

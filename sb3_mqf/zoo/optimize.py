@@ -53,10 +53,11 @@ from sb3_mqf.zoo.algos import get_algo
 from sb3_mqf.zoo.build import EVAL_SEED_OFFSET, build_model, build_vec_envs, memory_error, prepare
 from sb3_mqf.zoo.callbacks import MetricMissingError, TrialEvalCallback
 from sb3_mqf.zoo.errors import ZooError, one_line
+from sb3_mqf.zoo.files import atomic_write
 from sb3_mqf.zoo.hyperparams import parse_overrides, validate_keys
 from sb3_mqf.zoo.job import INTERRUPTED
 from sb3_mqf.zoo.random_policy import UniformRandomPolicy
-from sb3_mqf.zoo.run_folder import RunFolder, atomic_write
+from sb3_mqf.zoo.run_folder import RunFolder
 from sb3_mqf.zoo.search_files import (
     BEST_FILE,
     TRIALS_FILE,

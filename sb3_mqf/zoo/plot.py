@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from sb3_mqf.zoo.errors import ZooError
+from sb3_mqf.zoo.files import write_output
 from sb3_mqf.zoo.formats import BOUNDED
 from sb3_mqf.zoo.paper import METRIC_NAMES, PAPER, method_order
 from sb3_mqf.zoo.run_folder import env_folder_name
@@ -104,9 +105,18 @@ def plot_curves(runs: list[Run], metric: str, output: str | Path, title: str | N
     fig.tight_layout()
     output = Path(output)
     output.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(output)
-    plt.close(fig)
+    try:
+        write_output(output, fig.savefig)
+    finally:
+        plt.close(fig)
     return output
+
+
+def is_image_file(output: str | Path) -> bool:
+    """Whether ``-o`` names one image (a suffix matplotlib writes: .png, .pdf, .svg, ...), not a folder."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    return Path(output).suffix.lower().lstrip(".") in FigureCanvasBase.get_supported_filetypes()
 
 
 def _has(run: Run, metric: str) -> bool:
@@ -138,9 +148,9 @@ def plot_command(args: Any) -> int:
     check_comparable(runs)
     check_folders_apart(runs, folders)
     envs = sorted({run.env for run in runs})
-    if args.env is None and args.output is not None and Path(args.output).suffix.lower() == ".png":
-        if len(envs) > 1:
-            raise ZooError(f"-o {args.output}: one PNG for {len(envs)} envs; pass --env, or a folder as -o")
+    to_file = args.output is not None and is_image_file(args.output)
+    if args.env is None and to_file and len(envs) > 1:
+        raise ZooError(f"-o {args.output}: one image for {len(envs)} envs; pass --env, or a folder as -o")
     if args.env is None:  # every env: those whose runs do not log the metric are passed over
         logged = {env for env in envs if all(_has(run, args.metric) for run in runs if run.env == env)}
         skipped = [env for env in envs if env not in logged]
@@ -157,7 +167,7 @@ def plot_command(args: Any) -> int:
         name = f"{env_folder_name(env)}_{args.metric}.png"
         if args.output is None:
             output = Path(folders[0]) / name
-        elif Path(args.output).suffix.lower() == ".png":
+        elif to_file:
             output = Path(args.output)
         else:
             output = Path(args.output) / name

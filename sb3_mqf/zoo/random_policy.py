@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from sb3_mqf.zoo.errors import ZooError
+from sb3_mqf.zoo.files import atomic_write
 
 __all__ = ["RANDOM_SCORES", "UniformRandomPolicy", "cached_random_scores", "random_policy_scores"]
 
@@ -73,5 +74,6 @@ def cached_random_scores(folder: str | Path, envs: dict[str, dict[str, Any]]) ->
         scores = random_policy_scores(env, n, SEED, envs[env])
         cache[env] = {"episodes": n, "seed": SEED, "env_kwargs": envs[env], "metrics": scores}
     if missing:
-        path.write_text(json.dumps(cache, indent=2, sort_keys=True) + "\n")
+        text = json.dumps(cache, indent=2, sort_keys=True) + "\n"
+        atomic_write(path, lambda tmp: tmp.write_text(text))
     return cache

@@ -45,7 +45,8 @@ from pathlib import Path
 from typing import Any
 
 from sb3_mqf.zoo.against import render_against
-from sb3_mqf.zoo.errors import ZooError
+from sb3_mqf.zoo.errors import DamagedFileError, ZooError
+from sb3_mqf.zoo.files import write_output
 from sb3_mqf.zoo.paper import (
     SCENARIOS,
     TABLES,
@@ -106,6 +107,7 @@ def render_report(
     runs = find_runs(folders)
     if not runs:
         raise ZooError(f"no runs under {log_folder}")
+    runs = readable_finals(runs, protocol)
     if protocol != "starts":
         runs = with_protocol(runs, protocol)
         if not runs:
@@ -176,6 +178,26 @@ def render_report(
     return intro + "\n\n" + "\n\n".join(sections) + "\n"
 
 
+def readable_finals(runs: list[Run], protocol: str) -> list[Run]:
+    """The runs whose ``protocol`` final evaluation, if any, can be read; a damaged one is left out
+    (its training-time curve would mix protocols), named with why in one line on stderr."""
+    kept: list[Run] = []
+    damaged: list[str] = []
+    for run in runs:
+        candidate = dataclasses.replace(run, protocol=protocol)
+        try:
+            _ = candidate.final_evaluation  # read once and kept (a cached property)
+        except DamagedFileError as exc:
+            damaged.append(str(exc))
+        else:
+            kept.append(candidate)
+    if damaged and not kept:
+        raise ZooError("; ".join(damaged))
+    if damaged:
+        print(f"sb3-mqf report: leaving out {len(damaged)} run(s): {'; '.join(damaged)}", file=sys.stderr)
+    return kept
+
+
 def with_protocol(runs: list[Run], protocol: str) -> list[Run]:
     """The runs whose final value is their ``protocol`` evaluation; those without one are left out
     (a training-time evaluation would mix protocols), named in one line on stderr."""
@@ -208,7 +230,7 @@ def report_command(args: Any) -> int:
         against=getattr(args, "against", None) or (),
     )
     if args.output:
-        Path(args.output).write_text(text)
+        write_output(args.output, lambda tmp: tmp.write_text(text))
         print(f"wrote {args.output}")
     else:
         print(text, end="")

@@ -24,7 +24,7 @@ largest existing (``<env_id>`` as :func:`env_folder_name` writes it: ``:`` of a
     tb/                    TensorBoard events (with bare -tb)
 
 Every read and write of these goes through :class:`RunFolder` (files a kill could leave
-half-written through :func:`atomic_write`). A checkpoint is a model file and a replay buffer
+half-written through :func:`~sb3_mqf.zoo.files.atomic_write`). A checkpoint is a model file and a replay buffer
 (:mod:`~sb3_mqf.zoo.replay_buffer`) of the same step counter; writing one first makes the current
 pair the previous one, and ``--resume`` falls back on it when the latest is damaged, saying why.
 """
@@ -45,6 +45,7 @@ import yaml
 from sb3_mqf.zoo import evaluations as _evaluations
 from sb3_mqf.zoo.checkpoints import checkpoint_steps, load_algorithm
 from sb3_mqf.zoo.errors import DamagedFileError, ZooError, one_line
+from sb3_mqf.zoo.files import atomic_write, temporary_path
 from sb3_mqf.zoo.locks import RunLock
 from sb3_mqf.zoo.replay_buffer import buffer_steps, restore_replay_buffer, save_replay_buffer
 
@@ -140,28 +141,6 @@ def damaged_name(name: str) -> str:
     return f"{stem}.damaged{dot}{suffix}"
 
 
-def atomic_write(path: str | Path, write: Callable[[Path], Any]) -> None:
-    """Call ``write(tmp_path)`` and move the result onto ``path`` atomically.
-
-    The temporary file lies in the same folder (``os.replace`` is atomic only
-    within one file system) and keeps ``path``'s suffix, because SB3 appends
-    ``.zip`` / ``.pkl`` to paths without it.
-    """
-    path = Path(path)
-    tmp = temporary_path(path)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-
-
-def temporary_path(path: Path) -> Path:
-    """The temporary file of this process for ``path`` (same folder, same suffix, a dot name)."""
-    return path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
-
-
 def load_config(run_dir: str | Path) -> dict[str, Any]:
     """The ``config.yml`` of a run folder (:meth:`RunFolder.load_config`)."""
     return RunFolder(run_dir).load_config()
@@ -227,9 +206,19 @@ class RunFolder:
             ) from None
         if not isinstance(config, dict) or not {"algo", "env", "hyperparams", "seed"} <= set(config):
             raise ZooError(f"{path} is not a sb3-mqf run config (needs algo, env, hyperparams and seed)")
-        if not isinstance(config["hyperparams"], dict) or not isinstance(config["seed"], int):
+        hyperparams, steps = config["hyperparams"], config.get("timesteps", {})  # absent in old configs
+        env_steps = steps.get("env_steps", {}) if isinstance(steps, dict) else None
+        budget = env_steps.get("n_timesteps", 1) if isinstance(env_steps, dict) else None
+        if (
+            not isinstance(hyperparams, dict)
+            or not isinstance(config["seed"], int)
+            or type(budget) is not int
+        ):
+            budget = 0
+        if budget < 1 or not isinstance(hyperparams.get("env_kwargs") or {}, dict):
             raise ZooError(
-                f"{path}: hyperparams must be a mapping and seed an integer; restore them from the run's command"
+                f"{path}: hyperparams must be a mapping (its env_kwargs too), seed an integer and "
+                "timesteps.env_steps.n_timesteps a positive integer; restore them from the run's command"
             )
         if "timestep_factor" in config:
             config.setdefault("indices_per_copy", config.pop("timestep_factor"))

@@ -17,7 +17,8 @@ import numpy as np
 import yaml
 
 from sb3_mqf.zoo.errors import one_line
-from sb3_mqf.zoo.run_folder import atomic_write, env_folder_name
+from sb3_mqf.zoo.files import atomic_write
+from sb3_mqf.zoo.run_folder import env_folder_name
 from sb3_mqf.zoo.study import import_optuna
 
 __all__ = [

@@ -42,6 +42,11 @@ __all__ = [
 ]
 
 
+#: The evaluation defaults of a new run (a resumed run keeps those of its config.yml).
+EVAL_FREQ = 10_000
+EVAL_EPISODES = 10
+
+
 def check_tensorboard(flag: str | None) -> None:
     """Refuse ``-tb`` when TensorBoard is not installed, or at a path that is a file (SB3 would fail
     once training starts)."""
@@ -133,10 +138,32 @@ def _job(args: Any, command: str, **run: Any) -> TrainJob:
     )
 
 
+def refuse_start_options(args: Any) -> None:
+    """A resumed run trains on the settings of its config.yml: refuse the flags that would be ignored."""
+    get = vars(args).get
+    given = [
+        ("--hyperparams", bool(get("hyperparams"))),
+        ("--conf-file", get("conf_file") is not None),
+        ("--save-freq", get("save_freq") is not None),
+        ("--eval-freq", get("eval_freq", EVAL_FREQ) != EVAL_FREQ),
+        ("--eval-episodes", get("eval_episodes", EVAL_EPISODES) != EVAL_EPISODES),
+        # without RUN_DIR, --seed / --seeds pick the runs to resume
+        ("--seed", bool(get("resume")) and get("seed", -1) != -1),
+        ("--seeds", bool(get("resume")) and bool(get("seeds"))),
+    ]
+    flags = [flag for flag, present in given if present]
+    if flags:
+        raise ZooError(
+            f"{', '.join(flags)}: set when a run starts; a resumed run keeps those of its config.yml "
+            "(to change them, start a new run from it: -i RUN_DIR)"
+        )
+
+
 def train(args: Any) -> int:
     """Run ``sb3-mqf train`` from parsed arguments (see :func:`sb3_mqf.zoo.cli.build_parser`)."""
     command = "sb3-mqf train " + " ".join(args.argv) if getattr(args, "argv", None) else "sb3-mqf train"
     if args.resume is not None:
+        refuse_start_options(args)
         return resume_run(args, command)
     seeds = list(args.seeds) if args.seeds else [args.seed]
     if any(s < -1 for s in seeds):
@@ -245,6 +272,8 @@ def resume_run(args: Any, command: str) -> int:
             raise ZooError(
                 f"--resume: {run_dir} failed ({reason}); it is kept as the record: start a new run"
             )
+        if "timesteps" not in config:
+            raise ZooError(f"--resume: {run.config_file} has no timesteps (an older run's): start a new run")
         budget = int(config["timesteps"]["env_steps"]["n_timesteps"])
         if config.get("status") == "complete" and args.n_timesteps in (None, budget):
             print(f"{run_dir}: complete at {budget} env steps, nothing to do")  # nothing to load either
