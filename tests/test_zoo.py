@@ -402,8 +402,12 @@ def test_interrupt_saves_model_and_resume_continues(tmp_path, monkeypatch, capsy
     assert config["status"] == "complete"
 
     # Extending a finished run: --resume without a folder picks the latest run, -n raises the budget.
+    capsys.readouterr()
     assert main(["train", "--algo", "mqf", "--env", ENV, "--resume", "-n", "400", "--verbose", "0"]) == 0
-    assert MQF.load(run / f"{ENV}.zip").num_timesteps == 800
+    extended = MQF.load(run / f"{ENV}.zip")
+    assert extended.num_timesteps == 800
+    # Its buffer was dropped at the end: the warm-up (50 env steps) comes again before any update.
+    assert "fills with warm-up actions" in capsys.readouterr().err and extended.learning_starts == 600 + 100
 
 
 def test_tensorboard_flag_writes_event_files(tmp_path, monkeypatch):

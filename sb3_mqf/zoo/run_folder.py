@@ -425,9 +425,11 @@ class RunFolder:
                 os.replace(checkpoint, self.checkpoint)
             if buffer == self.replay_buffer_prev:
                 os.replace(buffer, self.replay_buffer)
-            if buffer is None:
+            if buffer is None:  # the warm-up again: no gradient step on a nearly empty buffer
+                model.learning_starts += model.num_timesteps
                 print(
-                    f"warning: {self} has no replay buffer of its checkpoint; continuing with an empty one",
+                    f"warning: {self} has no replay buffer of its checkpoint; an empty one fills with "
+                    "warm-up actions for learning_starts steps before training goes on",
                     file=sys.stderr,
                 )
             return model, venv, eval_env
