@@ -186,15 +186,16 @@ def load_model(
     name = model or (CHECKPOINT if checkpoint else model_file(config["env"]))
     path = run_dir / name
     final = name == model_file(config["env"])
+    unfinished = config.get("status") != "complete"
     if not path.is_file():
-        hint = " (the run has not finished; try --checkpoint)" if final else ""
+        hint = " (the run has not finished; try --checkpoint)" if final and unfinished else ""
         raise ZooError(f"{run_dir}: no model file {path.name}{hint}")
-    advice = (
-        "evaluate its checkpoint with --checkpoint, or train the run again"
-        if final
-        else "evaluate the final model (drop --checkpoint), or train --resume, which falls back on "
-        "checkpoint.prev.zip where there is one"
-    )
+    if final:
+        advice = "evaluate its checkpoint with --checkpoint, or train the run again"
+    elif name == CHECKPOINT:
+        advice = "evaluate the final model (drop --checkpoint), or train --resume (it falls back on checkpoint.prev.zip)"
+    else:  # --load-best / --load-checkpoint: a file train --resume does not restore
+        advice = f"evaluate the final model (drop the option that chose {name})"
     return load_algorithm(get_algo(config["algo"]).load_class(), path, advice, env=env, device=device)
 
 
