@@ -978,6 +978,8 @@ def test_a_resumed_run_refuses_the_flags_it_would_ignore(run, capsys, flags):
         ("learning_starts:abc", "learning_starts must be an integer >= 0, got 'abc'"),
         ("learning_starts:-5", "learning_starts must be an integer >= 0, got -5"),
         ("full_n_timesteps:abc", "full_n_timesteps must be a positive integer"),
+        ("exploration_fraction:abc", "exploration_fraction='abc' must be a number (the default is 0.1)"),
+        ("tau:fast", "tau='fast' must be a number"),
     ],
 )
 def test_a_count_that_is_not_one_is_named_before_any_folder(

@@ -441,6 +441,11 @@ def algo_kwargs(
     kwargs = {
         k: v for k, v in hyperparams.items() if k not in ZOO_KEYS or (k in native and k not in _RESERVED)
     }
+    for key, value in kwargs.items():  # a word where the constructor takes a number fails far from here
+        default = _default(cls, key)
+        numeric = isinstance(default, (int, float)) and not isinstance(default, bool)
+        if numeric and isinstance(value, str) and not (key in SCHEDULE_KEYS and value.startswith("lin_")):
+            raise ZooError(f"{key}={value!r} must be a number (the default is {default!r})")
     counts: dict[str, int | None] = {k: kwargs[k] for k in ("learning_starts", "buffer_size") if k in kwargs}
     kwargs.update(to_sb3_timesteps(counts, indices_per_copy))
     kwargs.pop("full_n_timesteps", None)
