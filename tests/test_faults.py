@@ -1038,5 +1038,7 @@ def test_evaluate_s_advice_fits_the_model_it_could_not_load(run, capsys):
     err = _fails(["evaluate", str(run), "-n", "1"], capsys, f"no model file {ENV}.zip")
     assert "has not finished" not in err  # it has: the final model is what is missing
     (run / "best_model.zip").write_bytes(b"not a zip")
-    err = _fails(["evaluate", str(run), "--load-best", "-n", "1"], capsys, "best_model.zip", "drop the option")
+    err = _fails(
+        ["evaluate", str(run), "--load-best", "-n", "1"], capsys, "best_model.zip", "drop the option"
+    )
     assert "--checkpoint" not in err and "--resume" not in err
