@@ -204,7 +204,8 @@ def with_protocol(runs: list[Run], protocol: str) -> list[Run]:
     kept: list[Run] = []
     missing: list[Run] = []
     for run in runs:
-        run = dataclasses.replace(run, protocol=protocol)
+        if run.protocol != protocol:  # runs from readable_finals carry it, their file read already
+            run = dataclasses.replace(run, protocol=protocol)
         (kept if run.final_evaluation is not None else missing).append(run)
     if missing:
         names = ", ".join(str(run.path) for run in missing)
