@@ -425,6 +425,16 @@ def test_the_api_refuses_the_same_values():
         MADDPG("MlpPolicy", ENV, critic_learning_rate=float("nan"))
 
 
+@pytest.mark.parametrize("net_arch", [64, {"pi": [64], "qf": 64}, "64"])
+@pytest.mark.parametrize("algo", ["MQF", "IDDPG", "MADDPG"])
+def test_a_net_arch_that_is_no_list_of_sizes_names_the_value(algo, net_arch):
+    import sb3_mqf
+
+    policy = "MlpQFunctional" if algo == "MQF" else "MlpPolicy"
+    with pytest.raises(ValueError, match=r"net_arch=.*64.*: give a list of hidden layer sizes"):
+        getattr(sb3_mqf, algo)(policy, ENV, policy_kwargs={"net_arch": net_arch})
+
+
 class _NaNReward:
     """A Pendulum whose reward turns NaN after a few steps."""
 
@@ -535,8 +545,9 @@ def test_resume_of_a_complete_run_says_nothing_to_do_and_nothing_else(tmp_path, 
     ("argv", "fragments"),
     [
         (["--device", "foo"], ["--device 'foo' is not a torch device"]),
-        (["--hyperparams", "policy_kwargs:dict(net_arch=[-1])"], ["net_arch=[-1]", "integer >= 1"]),
-        (["--hyperparams", "policy_kwargs:dict(net_arch=[0])"], ["net_arch=[0]", "integer >= 1"]),
+        (["--hyperparams", "policy_kwargs:dict(net_arch=[-1])"], ["net_arch=[-1]", "integers >= 1"]),
+        (["--hyperparams", "policy_kwargs:dict(net_arch=[0])"], ["net_arch=[0]", "integers >= 1"]),
+        (["--hyperparams", "policy_kwargs:dict(net_arch=64)"], ["net_arch=64", "list of hidden layer sizes"]),
     ],
 )
 def test_devices_and_layer_sizes_that_cannot_be_are_refused_before_any_folder(

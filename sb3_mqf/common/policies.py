@@ -20,6 +20,8 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import PyTorchObs
 from torch import nn
 
+from sb3_mqf.common.torch_layers import hidden_sizes
+
 ModuleT = TypeVar("ModuleT", bound=nn.Module)
 
 
@@ -81,7 +83,7 @@ class AgentsPolicy(BasePolicy):
         )
         if not isinstance(n_agents, int) or n_agents < 1:
             raise ValueError(f"n_agents must be an integer >= 1, got {n_agents!r}")
-        self.net_arch = list(net_arch)
+        self.net_arch = hidden_sizes(net_arch)
         self.activation_fn = activation_fn
         self.n_agents = n_agents
         self.share_parameters = share_parameters

@@ -14,6 +14,18 @@ import torch as th
 from torch import nn
 
 
+def hidden_sizes(net_arch: object) -> list[int]:
+    """``net_arch`` as a list of hidden layer sizes, or a ``ValueError`` that names the value."""
+    sizes = list(net_arch) if isinstance(net_arch, (list, tuple)) else None
+    if sizes is None or not all(
+        isinstance(size, int) and not isinstance(size, bool) and size >= 1 for size in sizes
+    ):
+        raise ValueError(
+            f"net_arch={net_arch!r}: give a list of hidden layer sizes (integers >= 1), e.g. [256, 256]"
+        )
+    return sizes
+
+
 class BatchedMlp(nn.Module):
     """``n_members`` independent MLPs evaluated in one batched call.
 
@@ -36,9 +48,7 @@ class BatchedMlp(nn.Module):
         n_members: int = 1,
     ):
         super().__init__()
-        if not all(isinstance(size, int) and not isinstance(size, bool) and size >= 1 for size in net_arch):
-            raise ValueError(f"net_arch={list(net_arch)!r}: every hidden layer size must be an integer >= 1")
-        dims = [in_dim, *net_arch, out_dim]
+        dims = [in_dim, *hidden_sizes(net_arch), out_dim]
         self.n_members = n_members
         self.weights = nn.ParameterList()
         self.biases = nn.ParameterList()

@@ -39,6 +39,7 @@ from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
 
 from sb3_mqf.common.buffers import AgentRowsReplayBuffer
+from sb3_mqf.common.torch_layers import hidden_sizes
 from sb3_mqf.common.utils import (
     BudgetChecks,
     CriticLearningRate,
@@ -136,6 +137,9 @@ class _LayoutDDPG(SameClassOnLoad, BudgetChecks, CriticLearningRate, DDPG):
         self.noise_type = noise_type
         self.noise_std = noise_std
         policy_kwargs = {"net_arch": [256, 256], "activation_fn": nn.ReLU, **dict(policy_kwargs or {})}
+        net_arch = policy_kwargs["net_arch"]  # SB3's form: one list, or {"pi": [...], "qf": [...]}
+        for sizes in net_arch.values() if isinstance(net_arch, dict) else [net_arch]:
+            hidden_sizes(sizes)
         policy_class = self.policy_aliases.get(policy, policy) if isinstance(policy, str) else policy
         if isinstance(policy_class, type) and issubclass(policy_class, DDPGPolicy):
             policy_kwargs.setdefault("actor_activation_fn", nn.Tanh)
