@@ -8,8 +8,8 @@
 # gaussian: N(0, 0.1) noise on the greedy action (the paper's Algorithm 1), epsilon off.
 # Loss: MSE (the class default, the paper's). The ablation (docs/results.md, "What makes MQF
 #   win") measured the Huber loss on independent learners with the authors' other settings
-#   (iqf_authors --hyperparams loss:huber): +14.76 [+8.75, +20.77] on 5A5L (Welch p = 0.002,
-#   3 seeds against 4), but -38.0 [-123.1, +47.1] on 2A1W (Welch p = 0.33, 5 seeds against 5).
+#   (iqf_authors --hyperparams loss:huber): +15.70 [+9.78, +21.62] on 5A5L (Welch p = 0.001,
+#   3 seeds against 5), but -38.0 [-123.1, +47.1] on 2A1W (Welch p = 0.33, 5 seeds against 5).
 #   It helps on one scenario of two, and on 5A5L only with an emulated defect (actions stored
 #   scaled; unscaled, Huber minus MSE is -1.22, p = 0.70), so it is not the default; the paper-text IQF with Huber
 #   (iqf_huber, 5A5L, one seed) was 191.19 against IQF's 191.64.
