@@ -12,7 +12,7 @@
 #   3 seeds against 5), but -38.0 [-123.1, +47.1] on 2A1W (Welch p = 0.33, 5 seeds against 5).
 #   It helps on one scenario of two, and on 5A5L only with an emulated defect (actions stored
 #   scaled; unscaled, Huber minus MSE is -1.22, p = 0.70), so it is not the default; the paper-text IQF with Huber
-#   (iqf_huber, 5A5L, one seed) was 191.19 against IQF's 191.64.
+#   (iqf_huber, 5A5L, two seeds) was 190.51 against IQF's 191.64 (Welch p = 0.30).
 #   MQF with Huber on the paper's settings (p_huber, 5A5L, one seed): 190.43 against MQF's
 #   182.64 +- 7.11 over five seeds, not established.
 # The paper does not say which mixer its tables used; mqf (VDN) and mqf_qmix (QMIX) share
