@@ -369,3 +369,32 @@ def test_config_names_the_episode_epsilon_instead_of_a_decay_length():
     assert schedules["exploration"] == "1 / episode^(1/5)" and "exploration_env_steps" not in schedules
     paper, _ = load_entry("mqf", "LandmarkCapture-5A5L-v0")
     assert schedule_lengths(paper)["exploration_env_steps"] == 50_000
+
+
+def test_on_the_landmarks_the_terminal_rule_and_the_reward_clip_change_nothing():
+    """Why the ablation has no `a_terminal_any` or `a_no_reward_clip` cells on 5A5L.
+
+    The landmarks end at the time limit only (no terminal to combine) and pay at most 1 an agent
+    a step (under the clip of 100), so training with either setting flipped is the same run.
+    """
+
+    def trained(**settings):
+        model = MQF(
+            "MlpQFunctional",
+            make_vec_env("LandmarkCapture-5A5L-v0", seed=0),
+            independent_minibatches=True,
+            loss="huber",
+            learning_starts=20,
+            batch_size=16,
+            policy_kwargs=dict(net_arch=[16], n_action_samples=50),
+            seed=0,
+            **settings,
+        )
+        model.learn(120)  # 2.4 episodes of 50 steps: time limits reached and stored
+        assert model.replay_buffer.rewards.max() <= 1.0
+        return th.nn.utils.parameters_to_vector(model.policy.parameters()).detach()
+
+    authors = trained(mixed_terminal="all", reward_clip=100)
+    assert th.equal(authors, trained(mixed_terminal="any", reward_clip=100))
+    assert th.equal(authors, trained(mixed_terminal="all", reward_clip=None))
+    assert not th.equal(authors, trained(mixed_terminal="all", reward_clip=0.5))  # a clip that acts

@@ -227,11 +227,15 @@ arms:
       - tau:0.005
       - "policy_kwargs:dict(net_arch=[256,256,256],activation_fn=nn.Tanh,basis='polynomial',rank=2,scale_by_norm=True,n_action_samples=1000)"
 lines:
+  # No a_terminal_any or a_no_reward_clip cells on 5A5L: the landmarks end at the time limit only
+  # and pay at most 1 an agent a step, so either arm is A's run step for step
+  # (tests/test_authors_settings.py::test_on_the_landmarks_the_terminal_rule_and_the_reward_clip_change_nothing).
+  # On the walkers (falls end episodes, a fall costs -100) both settings act.
   - tier: arms
     env: LandmarkCapture-5A5L-v0
     budget: 50000
     seeds: 3
-    arms: [a_joint_minibatches, a_terminal_any, a_mse, a_no_reward_clip, a_linear_epsilon, a_uniform_warmup, a_unscaled_actions, a_tau_0.005, a_3_layers, a_no_norm_scaling, a_1000_samples, p_huber, iqf_huber, iqf_authors_huber, iqf_authors_huber_unscaled, iqf_authors_unscaled]
+    arms: [a_joint_minibatches, a_mse, a_linear_epsilon, a_uniform_warmup, a_unscaled_actions, a_tau_0.005, a_3_layers, a_no_norm_scaling, a_1000_samples, p_huber, iqf_huber, iqf_authors_huber, iqf_authors_huber_unscaled, iqf_authors_unscaled]
   - tier: screen
     env: LandmarkCapture-5A5L-v0
     budget: 50000
@@ -245,3 +249,10 @@ lines:
     budget: 1000000
     seeds: 5
     arms: [iqf_authors_huber]
+  # The two settings that act only where episodes end early and rewards are large (see the note
+  # above the arms tier): A with each set back to the paper's, on 2A1W.
+  - tier: walkers
+    env: MultiWalkerLegs-2A1W-v0
+    budget: 1000000
+    seeds: 3
+    arms: [a_terminal_any, a_no_reward_clip]
