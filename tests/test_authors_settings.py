@@ -17,7 +17,7 @@ from test_vec_env import CounterEnv
 
 from sb3_mqf import CQF, IQF, MQF
 from sb3_mqf.common.buffers import JointReplayBuffer
-from sb3_mqf.envs import make_vec_env
+from sb3_mqf.envs import make_env, make_vec_env
 from sb3_mqf.zoo.hyperparams import load_entry
 from sb3_mqf.zoo.safe_eval import safe_eval
 
@@ -398,3 +398,20 @@ def test_on_the_landmarks_the_terminal_rule_and_the_reward_clip_change_nothing()
     assert th.equal(authors, trained(mixed_terminal="any", reward_clip=100))
     assert th.equal(authors, trained(mixed_terminal="all", reward_clip=None))
     assert not th.equal(authors, trained(mixed_terminal="all", reward_clip=0.5))  # a clip that acts
+
+
+def test_on_the_walkers_episodes_end_at_terminals_that_pay_below_the_clip():
+    """Where the same two settings act: random walkers fall, and the fall pays under -100."""
+    env = make_env("MultiWalkerLegs-2A1W-v0")
+    lowest, terminal_episodes = 0.0, 0
+    for seed in range(3):
+        env.reset(seed=seed)
+        for i, agent in enumerate(env.agents):
+            env.action_space(agent).seed(seed * 10 + i)
+        ended = False
+        while env.agents:
+            _, rewards, terminations, _, _ = env.step({a: env.action_space(a).sample() for a in env.agents})
+            lowest = min(lowest, *rewards.values())
+            ended |= any(terminations.values())
+        terminal_episodes += ended
+    assert terminal_episodes == 3 and lowest < -100
