@@ -384,10 +384,8 @@ def test_on_the_landmarks_the_terminal_rule_and_the_reward_clip_change_nothing()
             make_vec_env("LandmarkCapture-5A5L-v0", seed=0),
             independent_minibatches=True,
             loss="huber",
-            learning_starts=20,
-            batch_size=16,
-            policy_kwargs=dict(net_arch=[16], n_action_samples=50),
             seed=0,
+            **SMALL,
             **settings,
         )
         model.learn(120)  # 2.4 episodes of 50 steps: time limits reached and stored
